@@ -1,0 +1,13 @@
+"""Control laws: FCFSMC and the baselines it is compared against."""
+
+from .base import Controller, ControlOutput, RealtimeController
+from .fcfsmc import FCFSMC
+from .fixed_tsmc import FixedTSMC
+from .nftsmc import NFTSMC
+from .pd_gravity import PDGravity
+from .sfsmc import SFSMC
+
+#: scenario / CLI name -> class
+CONTROLLERS = {cls.name: cls for cls in (FCFSMC, FixedTSMC, SFSMC, NFTSMC, PDGravity)}
+
+__all__ = ["Controller", "ControlOutput", "RealtimeController", "FCFSMC", "FixedTSMC", "SFSMC", "NFTSMC", "PDGravity", "CONTROLLERS"]

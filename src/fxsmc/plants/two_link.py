@@ -1,0 +1,84 @@
+"""The uncertain two-link arm of Section 4, eq. (68)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from .._validation import ParameterError, check_finite, check_greater, check_nonnegative
+from ._dispatch import TWO_LINK
+from .base import Plant
+
+#: Section 4: l1 = 1 m, l2 = 0.8 m, m1 = 0.5 kg, m2 = 1.5 kg, I1 = I2 = 5 kg m^2, g = 9.81
+PAPER_TRUE = dict(l1=1.0, l2=0.8, m1=0.5, m2=1.5, I1=5.0, I2=5.0, g=9.81)
+#: Section 4: m1^0 = 0.6 kg, m2^0 = 1.8 kg, I1^0 = I2^0 = 6 kg m^2 (1.2 x true, NOTES.md item 8)
+PAPER_NOMINAL = dict(l1=1.0, l2=0.8, m1=0.6, m2=1.8, I1=6.0, I2=6.0, g=9.81)
+
+
+@dataclass(frozen=True)
+class TwoLinkArm(Plant):
+    """Two-link arm in a vertical plane, eq. (68).
+
+    Link masses are point masses at the link ends; ``I1`` and ``I2`` are joint-side inertias
+    that enter M11 and M22 only, as printed (NOTES.md item 9). Defaults are the true
+    parameters of Section 4; :meth:`paper_nominal` gives the controller's nominal model.
+    """
+
+    l1: float = PAPER_TRUE["l1"]
+    l2: float = PAPER_TRUE["l2"]
+    m1: float = PAPER_TRUE["m1"]
+    m2: float = PAPER_TRUE["m2"]
+    I1: float = PAPER_TRUE["I1"]
+    I2: float = PAPER_TRUE["I2"]
+    g: float = PAPER_TRUE["g"]
+
+    kind: ClassVar[int] = TWO_LINK
+    n: ClassVar[int] = 2
+
+    def __post_init__(self):
+        for name in ("l1", "l2", "m1", "m2"):
+            check_greater(name, getattr(self, name), 0.0, "eq. 68")
+        for name in ("I1", "I2"):
+            check_nonnegative(name, getattr(self, name), "eq. 68")
+        check_finite("g", self.g, "eq. 68")
+
+    @classmethod
+    def paper_true(cls) -> "TwoLinkArm":
+        """The true arm of Section 4."""
+        return cls(**PAPER_TRUE)
+
+    @classmethod
+    def paper_nominal(cls) -> "TwoLinkArm":
+        """The nominal arm of Section 4 used to build M0, C0, G0 (eq. 11)."""
+        return cls(**PAPER_NOMINAL)
+
+    def replace(self, **changes) -> "TwoLinkArm":
+        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            raise ParameterError(f"unknown two-link parameter(s) {sorted(unknown)}; valid: l1, l2, m1, m2, I1, I2, g")
+        return dataclasses.replace(self, **changes)
+
+    def scaled(self, factor: float) -> "TwoLinkArm":
+        """Masses and inertias times ``factor`` (the paper's nominal model is ``scaled(1.2)``)."""
+        return self.replace(m1=self.m1 * factor, m2=self.m2 * factor, I1=self.I1 * factor, I2=self.I2 * factor)
+
+    def params(self) -> np.ndarray:
+        return np.array([self.l1, self.l2, self.m1, self.m2, self.I1, self.I2, self.g])
+
+    def coriolis_matrix(self, q, dq) -> np.ndarray:
+        """C(q, q̇) as printed in eq. (68). Its C q̇ is right, but Ṁ - 2C is not skew-symmetric
+        for this factorisation (NOTES.md item 9)."""
+        a = self.m2 * self.l1 * self.l2 * math.sin(q[1])
+        return np.array([[-2.0 * a * dq[1], -a * dq[1]], [a * dq[0], 0.0]])
+
+    def inverse_mass_eigenvalue_range(self, samples: int = 721) -> tuple[float, float]:
+        """Extreme eigenvalues of M^-1 over q2 in [-pi, pi] (M depends on q2 only)."""
+        lo, hi = np.inf, -np.inf
+        for q2 in np.linspace(-np.pi, np.pi, samples):
+            ev = np.linalg.eigvalsh(np.linalg.inv(self.mass_matrix([0.0, q2])))
+            lo, hi = min(lo, ev[0]), max(hi, ev[-1])
+        return float(lo), float(hi)

@@ -1,0 +1,200 @@
+r"""Time signals shared by references and disturbances, with a compiled evaluator.
+
+Two forms cover the paper and user input:
+
+* :class:`SeriesSignal`: per channel, ``c + Σ a·exp(λ t) + Σ b·sin(ω t + φ)``, exact
+  first and second derivatives. Eq. (69), the Section 5 reference and the Section 4.2
+  disturbance are all of this form.
+* :class:`TabulatedSignal`: samples of y, ẏ, ÿ on a uniform grid, linearly interpolated
+  and held beyond the ends; built from arrays or from any Python callable.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from ._jit import kernel
+
+NONE, SERIES, TABLE = 0, 1, 2
+EXP, SIN = 0, 1
+
+
+@kernel
+def signal_eval(kind, par, t, y, dy, ddy):
+    """Evaluate signal ``kind`` with packed parameters ``par`` at time t into y, ẏ, ÿ."""
+    n = y.shape[0]
+    for i in range(n):
+        y[i] = 0.0
+        dy[i] = 0.0
+        ddy[i] = 0.0
+    if kind == SERIES:
+        n_terms = int(par[1])
+        for i in range(n):
+            y[i] = par[2 + i]
+        base = 2 + n
+        for j in range(n_terms):
+            o = base + 5 * j
+            ch = int(par[o])
+            amp = par[o + 2]
+            rate = par[o + 3]
+            if int(par[o + 1]) == EXP:
+                v = amp * math.exp(rate * t)
+                y[ch] += v
+                dy[ch] += rate * v
+                ddy[ch] += rate * rate * v
+            else:
+                arg = rate * t + par[o + 4]
+                sn = math.sin(arg)
+                y[ch] += amp * sn
+                dy[ch] += amp * rate * math.cos(arg)
+                ddy[ch] -= amp * rate * rate * sn
+    elif kind == TABLE:
+        count = int(par[1])
+        t0 = par[2]
+        h = par[3]
+        x = (t - t0) / h
+        if x <= 0.0:
+            k, w = 0, 0.0
+        elif x >= count - 1:
+            k, w = count - 2, 1.0
+        else:
+            k = int(x)
+            w = x - k
+        for i in range(n):
+            for d in range(3):
+                a = par[4 + (k * n + i) * 3 + d]
+                b = par[4 + ((k + 1) * n + i) * 3 + d]
+                v = a + w * (b - a)
+                if d == 0:
+                    y[i] = v
+                elif d == 1:
+                    dy[i] = v
+                else:
+                    ddy[i] = v
+
+
+class Signal:
+    """A vector signal of ``n`` channels with a compiled evaluator."""
+
+    kind: int
+    n: int
+
+    def pack(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """y(t), ẏ(t), ÿ(t)."""
+        y, dy, ddy = np.empty(self.n), np.empty(self.n), np.empty(self.n)
+        signal_eval(self.kind, self.pack(), float(t), y, dy, ddy)
+        return y, dy, ddy
+
+
+@dataclass(frozen=True)
+class Term:
+    """One term of a series: ``amplitude·exp(rate t)`` or ``amplitude·sin(rate t + phase)``."""
+
+    channel: int
+    shape: str  # "exp" or "sin"
+    amplitude: float
+    rate: float
+    phase: float = 0.0
+
+    def __post_init__(self):
+        if self.shape not in ("exp", "sin"):
+            raise ValueError(f"term shape must be 'exp' or 'sin', got {self.shape!r}")
+
+
+@dataclass(frozen=True)
+class SeriesSignal(Signal):
+    """``y_i(t) = offset_i + Σ terms on channel i``."""
+
+    offset: tuple[float, ...]
+    terms: tuple[Term, ...] = field(default_factory=tuple)
+    kind = SERIES
+
+    def __post_init__(self):
+        for term in self.terms:
+            if not 0 <= term.channel < len(self.offset):
+                raise ValueError(f"term channel {term.channel} out of range for a {len(self.offset)}-channel signal")
+
+    @property
+    def n(self) -> int:  # type: ignore[override]
+        return len(self.offset)
+
+    def pack(self) -> np.ndarray:
+        rows = [[t.channel, EXP if t.shape == "exp" else SIN, t.amplitude, t.rate, t.phase] for t in self.terms]
+        flat = np.array(rows, dtype=float).ravel() if rows else np.empty(0)
+        return np.concatenate([[self.n, len(self.terms)], np.asarray(self.offset, dtype=float), flat])
+
+
+@dataclass(frozen=True, eq=False)
+class TabulatedSignal(Signal):
+    """Samples ``values[k, i, d]`` (d = 0, 1, 2 for y, ẏ, ÿ) at ``t0 + k h``."""
+
+    t0: float
+    h: float
+    values: np.ndarray
+    kind = TABLE
+
+    def __post_init__(self):
+        v = np.asarray(self.values, dtype=float)
+        if v.ndim != 3 or v.shape[2] != 3 or v.shape[0] < 2:
+            raise ValueError(f"values must have shape (samples >= 2, channels, 3), got {v.shape}")
+        if not self.h > 0:
+            raise ValueError(f"h must be > 0, got {self.h}")
+        object.__setattr__(self, "values", v)
+
+    @property
+    def n(self) -> int:  # type: ignore[override]
+        return self.values.shape[1]
+
+    def pack(self) -> np.ndarray:
+        return np.concatenate([[self.n, self.values.shape[0], self.t0, self.h], self.values.ravel()])
+
+    @classmethod
+    def from_callable(cls, fn: Callable[[float], Sequence], t_final: float, h: float, t0: float = 0.0) -> "TabulatedSignal":
+        """Sample ``fn(t)``, which returns y or a tuple (y, ẏ, ÿ), every ``h`` seconds.
+        Missing derivatives are taken by central differences of y."""
+        ts = t0 + h * np.arange(int(math.ceil((t_final - t0) / h)) + 2)
+        first = fn(ts[0])
+        full = isinstance(first, tuple) and len(first) == 3
+        if full:
+            vals = np.array([np.stack([np.atleast_1d(np.asarray(c, float)) for c in fn(t)], axis=-1) for t in ts])
+            return cls(t0, h, vals)
+        return cls.from_samples(ts, np.array([np.atleast_1d(np.asarray(fn(t), float)) for t in ts]))
+
+    @classmethod
+    def from_samples(cls, t: Sequence[float], y: np.ndarray, h: float | None = None) -> "TabulatedSignal":
+        """A signal through samples (t_k, y_k) with derivatives from a C² cubic spline,
+        resampled on a uniform grid of step ``h`` (default: the smallest sample spacing)."""
+        from scipy.interpolate import CubicSpline
+
+        t = np.asarray(t, dtype=float)
+        y = np.asarray(y, dtype=float).reshape(len(t), -1)
+        if np.any(np.diff(t) <= 0):
+            raise ValueError("sample times must be strictly increasing")
+        spline = CubicSpline(t, y, axis=0)
+        h = float(np.min(np.diff(t))) if h is None else h
+        grid = t[0] + h * np.arange(int(round((t[-1] - t[0]) / h)) + 1)
+        vals = np.stack([spline(grid), spline(grid, 1), spline(grid, 2)], axis=-1)
+        return cls(float(t[0]), h, vals)
+
+
+@dataclass(frozen=True)
+class ZeroSignal(Signal):
+    """A signal that is 0 on every channel."""
+
+    channels: int
+    kind = NONE
+
+    @property
+    def n(self) -> int:  # type: ignore[override]
+        return self.channels
+
+    def pack(self) -> np.ndarray:
+        return np.zeros(1)
