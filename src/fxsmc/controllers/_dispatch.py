@@ -6,9 +6,10 @@ from numba import njit
 
 from .._jit import inline_kernel, kernel
 
-from .base import FCFSMC_KIND, FIXED_TSMC_KIND, NFTSMC_KIND, PD_GRAVITY_KIND, SFSMC_KIND
+from .base import FCFSMC_KIND, FIXED_TSMC_KIND, NFTSMC_KIND, OPEN_LOOP_KIND, PD_GRAVITY_KIND, SFSMC_KIND
 from .fcfsmc import fixed_time_smc_torque
 from .nftsmc import nftsmc_torque
+from .open_loop import open_loop_torque
 from .pd_gravity import pd_gravity_torque
 from .sfsmc import sfsmc_torque
 
@@ -24,5 +25,7 @@ def controller_torque(kind, par, model_kind, model_par, t, q, dq, qd, dqd, ddqd,
         nftsmc_torque(par, model_kind, model_par, t, q, dq, qd, dqd, ddqd, tau, parts, s, W)
     elif kind == PD_GRAVITY_KIND:
         pd_gravity_torque(par, model_kind, model_par, t, q, dq, qd, dqd, ddqd, tau, parts, s, W)
+    elif kind == OPEN_LOOP_KIND:
+        open_loop_torque(par, t, tau, parts, s)
     else:
         raise ValueError("unknown controller kind")

@@ -18,7 +18,7 @@ from .._validation import ParameterError, check_choice, check_ordered
 from ..plants import Plant, TwoLinkArm
 from ._common import HEADER, M0_NOMINAL, M0_SCALAR_MODE, workspace_shape
 
-FCFSMC_KIND, FIXED_TSMC_KIND, SFSMC_KIND, NFTSMC_KIND, PD_GRAVITY_KIND = 1, 2, 3, 4, 5
+FCFSMC_KIND, FIXED_TSMC_KIND, SFSMC_KIND, NFTSMC_KIND, PD_GRAVITY_KIND, OPEN_LOOP_KIND = 1, 2, 3, 4, 5, 6
 
 M0_OPTIONS = ("nominal", "scalar")
 

@@ -1,0 +1,83 @@
+"""The ``fxsmc`` command line."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+from . import plotting
+from ._io import save_figure, write_json
+from .scenario import ScenarioError, load
+from .simulation import SimulationDiverged
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, help="Fixed-time sliding mode control of uncertain manipulators.")
+console = Console(stderr=True)
+
+
+def progress_bar(description: str):
+    """A Rich progress bar and a callback taking the completed fraction."""
+    bar = Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
+                   TimeElapsedColumn(), console=console, transient=True)
+    task = bar.add_task(description, total=1.0)
+    return bar, (lambda fraction: bar.update(task, completed=fraction))
+
+
+@app.command()
+def simulate(
+    scenario: Path = typer.Argument(..., help="scenario TOML file"),
+    out: Path = typer.Option(..., "--out", help="output folder"),
+) -> None:
+    """Run one scenario; write metrics.json, trajectory.csv and figures into OUT."""
+    try:
+        sc = load(scenario)
+    except (ScenarioError, ValueError) as exc:
+        console.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from None
+    bar, update = progress_bar(f"simulating {sc.controller.name}")
+    diverged = None
+    with bar:
+        try:
+            result = sc.run(progress=update)
+        except SimulationDiverged as exc:
+            diverged, result = exc, exc.result
+    _write_run(result, out)
+    if diverged is not None:
+        console.print(f"[red]error:[/red] {diverged} — partial results written to {out}")
+        raise typer.Exit(1)
+    m = result.metrics
+    console.print(f"settling time {m.settling_time} s, total variation {m.total_variation:.4g}, MAE {m.mae:.4g}; wrote {out}")
+
+
+def _write_run(result, out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    data = result.metrics.to_dict()
+    data.update(status=result.status, message=result.message, info=result.info)
+    write_json(out / "metrics.json", data)
+    result.to_csv(out / "trajectory.csv")
+    for name, fig in (("tracking_error.png", plotting.tracking_figure(result)), ("torque.png", plotting.torque_figure(result))):
+        save_figure(fig, out / name)
+        plotting.close(fig)
+
+
+@app.command()
+def bound(
+    n: int = typer.Option(2, help="number of joints"),
+    k: float = 1.0, K0: float = 2.0, K1: float = 2.0, K2: float = 2.0, r: float = 1.2, p: float = 0.5, q: float = 1.5,
+    m1: float = 0.09, m2: float = 0.2,
+) -> None:
+    """Print Theorem 2's settling-time bound (eqs. 44-46); defaults are Table 1."""
+    from .bounds import settling_time_bound
+
+    try:
+        b = settling_time_bound(n, k=k, K0=K0, K1=K1, K2=K2, r=r, p=p, q=q, m1=m1, m2=m2)
+    except ValueError as exc:
+        console.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from None
+    typer.echo(f"T_r = {b.T_r:.6g} s, T_s = {b.T_s:.6g} s, T_max = {b.T_max:.6g} s")
+
+
+def main() -> None:  # pragma: no cover
+    app()
