@@ -10,6 +10,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from . import plotting
 from ._io import save_figure, write_json
+from .experiments import EXPERIMENTS
 from .scenario import ScenarioError, load
 from .simulation import SimulationDiverged
 
@@ -60,6 +61,40 @@ def _write_run(result, out: Path) -> None:
     for name, fig in (("tracking_error.png", plotting.tracking_figure(result)), ("torque.png", plotting.torque_figure(result))):
         save_figure(fig, out / name)
         plotting.close(fig)
+
+
+@app.command()
+def reproduce(
+    names: list[str] = typer.Argument(None, help="experiments to run (default: all): " + ", ".join(EXPERIMENTS)),
+    out: Path = typer.Option(Path("out"), "--out", help="output folder"),
+    m0: str = typer.Option("nominal", "--m0", help="M0 reading for the Section 4 laws: nominal or scalar (NOTES.md item 7)"),
+) -> None:
+    """Reproduce the paper's tables and figures: PNG figures and the JSON numbers behind them."""
+    import time
+
+    selected = names or list(EXPERIMENTS)
+    unknown = [n for n in selected if n not in EXPERIMENTS]
+    if unknown:
+        console.print(f"[red]error:[/red] unknown experiment(s) {unknown}; valid: {', '.join(EXPERIMENTS)}")
+        raise typer.Exit(2)
+    if m0 not in ("nominal", "scalar"):
+        console.print(f"[red]error:[/red] --m0 must be 'nominal' or 'scalar', got {m0!r}")
+        raise typer.Exit(2)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    bar = Progress(TextColumn("{task.description:<20}"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
+                   TimeElapsedColumn(), console=console)
+    with bar:
+        for name in selected:
+            module, what = EXPERIMENTS[name]
+            task = bar.add_task(name, total=1.0)
+            kwargs = {} if name in ("functions", "surfaces") else {"M0": m0}
+            result = module.run(out, progress=lambda f, task=task: bar.update(task, completed=f), **kwargs)
+            bar.update(task, completed=1.0)
+            console.print(f"{name}: {what} -> {', '.join(result['files'])}")
+    if "table3" in selected:
+        console.print((out / "table3.md").read_text())
+    console.print(f"done in {time.perf_counter() - start:.1f} s; outputs in {out}")
 
 
 @app.command()
