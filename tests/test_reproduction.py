@@ -36,8 +36,7 @@ def test_fcfsmc_settles_faster_than_every_baseline(rows):
 def test_at_p02_fcfsmc_torque_range_is_narrower_on_both_joints(rows):
     f, x = rows[("N", 0.2, "fcfsmc")], rows[("N", 0.2, "fixed-tsmc")]
     for j in range(2):
-        width = lambda r: r["torque_range"][j][1] - r["torque_range"][j][0]  # noqa: E731
-        assert width(f) < width(x)
+        assert f["torque_range"][j][1] - f["torque_range"][j][0] < x["torque_range"][j][1] - x["torque_range"][j][0]
 
 
 def test_total_variation_claims(rows):

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
 
 from ._jit import kernel
 

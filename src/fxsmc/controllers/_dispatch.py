@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from numba import njit
 
-from .._jit import inline_kernel, kernel
+from .._jit import inline_kernel
 
 from .base import FCFSMC_KIND, FIXED_TSMC_KIND, NFTSMC_KIND, OPEN_LOOP_KIND, PD_GRAVITY_KIND, SFSMC_KIND
 from .fcfsmc import fixed_time_smc_torque

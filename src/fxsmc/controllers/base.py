@@ -16,7 +16,7 @@ import numpy as np
 
 from .._validation import ParameterError, check_choice, check_ordered
 from ..plants import Plant, TwoLinkArm
-from ._common import HEADER, M0_NOMINAL, M0_SCALAR_MODE, workspace_shape
+from ._common import M0_NOMINAL, M0_SCALAR_MODE, workspace_shape
 
 FCFSMC_KIND, FIXED_TSMC_KIND, SFSMC_KIND, NFTSMC_KIND, PD_GRAVITY_KIND, OPEN_LOOP_KIND = 1, 2, 3, 4, 5, 6
 
@@ -62,9 +62,7 @@ class Controller(ABC):
         """All parameters as one float vector for the compiled kernel."""
         m0_mode = getattr(self, "M0", "nominal")
         header = [M0_NOMINAL if m0_mode == "nominal" else M0_SCALAR_MODE, self._scalar_M0()]
-        packed = np.asarray(header + list(self._pack_law()), dtype=float)
-        assert packed[:HEADER].size == HEADER
-        return packed
+        return np.asarray(header + list(self._pack_law()), dtype=float)
 
     def _scalar_M0(self) -> float:
         m1, m2 = getattr(self, "m1", None), getattr(self, "m2", None)

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from numba import njit
 
 from .._jit import kernel
 

@@ -6,9 +6,8 @@ Adding a compiled model: give it a code here, a kernel with the signature of
 
 from __future__ import annotations
 
-from numba import njit
 
-from .._jit import inline_kernel, kernel
+from .._jit import inline_kernel
 
 from .two_link_kernel import two_link_terms
 
