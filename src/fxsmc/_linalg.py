@@ -49,14 +49,6 @@ def solve_spd(A, b, out, work):
 
 
 @kernel
-def norm2(x):
-    acc = 0.0
-    for i in range(x.shape[0]):
-        acc += x[i] * x[i]
-    return math.sqrt(acc)
-
-
-@kernel
 def min_eigenvalue_sym(A, work):
     """Smallest eigenvalue of a symmetric matrix A (closed form at n <= 2, cyclic Jacobi sweeps
     on the scratch ``work`` otherwise)."""

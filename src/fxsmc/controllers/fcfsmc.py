@@ -67,35 +67,14 @@ def fixed_time_smc_torque(par, model_kind, model_par, t, q, dq, qd, dqd, ddqd, t
         tau[i] = tau0[i] + tau1[i] + tau2[i]
 
 
-def _validate_common(c, eq_p: str) -> None:
-    check_open_interval("p", c.p, 0.0, 1.0, eq_p)
-    check_greater("q", c.q, 1.0, "eq. 19")
-    check_greater("r", c.r, 1.0, "eq. 32")
-    check_greater("k", c.k, 0.0, "eq. 34")
-    for name in ("b0", "b1", "b2"):
-        check_nonnegative(name, getattr(c, name), "eq. 34")
-    check_nonnegative("s0", c.s0, "eq. 67")
-    check_bounds(c.m1, c.m2)
-    check_M0(c.M0)
-    for name, eq in (("K0", "eq. 32"), ("K1", "eq. 25"), ("K2", "eq. 25")):
-        c._gain(name, eq)
-
-
 @dataclass(frozen=True)
-class FCFSMC(Controller):
-    """Fast continuous fixed-time SMC, eqs. (30)-(35) with the boundary layer (67).
-
-    Defaults are Table 1 and s0 = 5e-3 of Remark 11. ``s0 = 0`` gives the unsmoothed eq. (33),
-    safe at s = 0 (τ2 = 0 there). Gains K0, K1, K2 are scalars (times I) or diagonals.
-
-    ``M0`` chooses the inertia used in τ0 and τ1 (NOTES.md item 7): ``"nominal"`` builds
-    M0(q) from the nominal model, ``"scalar"`` uses eq. (41), M0 = 2/(m1 + m2) I.
-    C0 and G0 come from ``model`` either way.
-    """
+class FixedTimeSMC(Controller):
+    """The gains shared by FCFSMC (30)-(35) and Fixed TSMC (70): Table 1's defaults, s0 of
+    Remark 11, and the M0 reading (NOTES.md item 7). Not used directly: its two laws differ in
+    the surface function and its boundary (``delta`` / ``delta1``)."""
 
     p: float = 0.5
     q: float = 1.5
-    delta: float = 0.01
     r: float = 1.2
     k: float = 1.0
     K0: float | tuple = 2.0
@@ -110,12 +89,18 @@ class FCFSMC(Controller):
     M0: str = "nominal"
     model: Plant = field(default_factory=default_model)
 
-    kind = FCFSMC_KIND
-    name = "fcfsmc"
-
-    def __post_init__(self):
-        _validate_common(self, "eq. 15")
-        check_half_open("delta", self.delta, 0.0, 1.0, "eq. 15")
+    def _validate(self, eq_p: str) -> None:
+        check_open_interval("p", self.p, 0.0, 1.0, eq_p)
+        check_greater("q", self.q, 1.0, "eq. 19")
+        check_greater("r", self.r, 1.0, "eq. 32")
+        check_greater("k", self.k, 0.0, "eq. 34")
+        for name in ("b0", "b1", "b2"):
+            check_nonnegative(name, getattr(self, name), "eq. 34")
+        check_nonnegative("s0", self.s0, "eq. 67")
+        check_bounds(self.m1, self.m2)
+        check_M0(self.M0)
+        for name, eq in (("K0", "eq. 32"), ("K1", "eq. 25"), ("K2", "eq. 25")):
+            self._gain(name, eq)
 
     @property
     def gamma(self) -> float:
@@ -124,12 +109,37 @@ class FCFSMC(Controller):
 
     @property
     def is_continuous(self) -> bool:
+        # with s0 > 0, τ is continuous in the state (for Fixed TSMC even though its slope jumps at δ1)
         return self.s0 > 0
 
+    def _pack(self, surface: float, delta: float, b1: float, l_coefficients, eq: str) -> list[float]:
+        return [surface, self.p, self.q, delta, self.r, self.k, self.b0, b1, self.b2, self.gamma, self.s0,
+                *l_coefficients, *self._gain("K0", eq), *self._gain("K1", eq), *self._gain("K2", eq)]
+
+
+@dataclass(frozen=True)
+class FCFSMC(FixedTimeSMC):
+    """Fast continuous fixed-time SMC, eqs. (30)-(35) with the boundary layer (67).
+
+    Defaults are Table 1 and s0 = 5e-3 of Remark 11. ``s0 = 0`` gives the unsmoothed eq. (33),
+    safe at s = 0 (τ2 = 0 there). Gains K0, K1, K2 are scalars (times I) or diagonals.
+
+    ``M0`` chooses the inertia used in τ0 and τ1 (NOTES.md item 7): ``"nominal"`` builds
+    M0(q) from the nominal model, ``"scalar"`` uses eq. (41), M0 = 2/(m1 + m2) I.
+    C0 and G0 come from ``model`` either way.
+    """
+
+    delta: float = 0.01
+
+    kind = FCFSMC_KIND
+    name = "fcfsmc"
+
+    def __post_init__(self):
+        self._validate("eq. 15")
+        check_half_open("delta", self.delta, 0.0, 1.0, "eq. 15")
+
     def _pack_law(self) -> list[float]:
-        l1, l2, l3 = _sp_coefficients(self.p, self.delta)
-        return [FCFSM_SURFACE, self.p, self.q, self.delta, self.r, self.k, self.b0, self.b1, self.b2, self.gamma,
-                self.s0, l1, l2, l3, *self._gain("K0", "eq. 32"), *self._gain("K1", "eq. 25"), *self._gain("K2", "eq. 25")]
+        return self._pack(FCFSM_SURFACE, self.delta, self.b1, _sp_coefficients(self.p, self.delta), "eq. 32")
 
 
-__all__ = ["FCFSMC", "fixed_time_smc_torque"]
+__all__ = ["FCFSMC", "FixedTimeSMC", "fixed_time_smc_torque"]
