@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .functions import fixed_tsm, s_p, s_q, sfsm, sig
+from .functions import _sig_u, fixed_tsm, s_p, s_q, sfsm
 
 
 def _arr(x):
@@ -39,10 +39,8 @@ def sfsm_surface(e, de, K1=2.0, K2=2.0, q: float = 1.5, delta2: float = 0.3):
 def nftsm_surface(e, de, Gamma1=2.0, Gamma2=5.0 / 3.0):
     """Eq. (72) of Yang and Yang, unit surface gains as printed."""
     e = _arr(e)
-    g1 = np.broadcast_to(_arr(Gamma1), e.shape)
-    g2 = np.broadcast_to(_arr(Gamma2), e.shape)
-    out = e + np.vectorize(sig)(e, g1) + np.vectorize(sig)(_arr(de), g2)
-    return out
+    # per-joint exponents: the sig ufunc broadcasts them like any other argument
+    return e + _sig_u(e, _arr(Gamma1)) + _sig_u(_arr(de), _arr(Gamma2))
 
 
 SURFACES = ("fcfsm", "fixed-tsm", "sfsm")

@@ -60,13 +60,14 @@ class Controller(ABC):
 
     def pack(self) -> np.ndarray:
         """All parameters as one float vector for the compiled kernel."""
-        m0_mode = getattr(self, "M0", "nominal")
-        header = [M0_NOMINAL if m0_mode == "nominal" else M0_SCALAR_MODE, self._scalar_M0()]
-        return np.asarray(header + list(self._pack_law()), dtype=float)
+        return np.asarray(self._m0_header() + list(self._pack_law()), dtype=float)
 
-    def _scalar_M0(self) -> float:
-        m1, m2 = getattr(self, "m1", None), getattr(self, "m2", None)
-        return 2.0 / (m1 + m2) if m1 is not None else 1.0
+    def _m0_header(self) -> list[float]:
+        """[M0 mode, scalar M0 of eq. (41)]. Laws with an ``M0`` option and bounds m1, m2 read
+        them; the others (PD + gravity, open loop) always use the nominal model."""
+        if getattr(self, "M0", "nominal") == "scalar":
+            return [M0_SCALAR_MODE, 2.0 / (self.m1 + self.m2)]
+        return [M0_NOMINAL, 0.0]
 
     def compute(self, t: float, q, dq, q_d, dq_d, ddq_d) -> ControlOutput:
         """Evaluate the law once (allocates; see :meth:`realtime` for a loop)."""

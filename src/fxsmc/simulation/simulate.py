@@ -90,7 +90,10 @@ def simulate(
     if not (isinstance(keep_every, (int, np.integer)) and keep_every >= 1):
         raise ParameterError(f"keep_every must be an integer >= 1, got {keep_every!r}")
     sensor = Sensor() if sensor is None else sensor
-    tau_max = np.full(n, np.inf) if torque_limit is None else _vector("torque_limit", torque_limit, n)
+    if torque_limit is None:
+        tau_max = np.full(n, np.inf)
+    else:  # a scalar limit applies to every joint
+        tau_max = _vector("torque_limit", np.full(n, torque_limit) if np.ndim(torque_limit) == 0 else torque_limit, n)
     if np.any(tau_max <= 0):
         raise ParameterError(f"torque_limit must be > 0 on every joint, got {tau_max.tolist()}")
     period = dt if control_period is None else float(control_period)
@@ -170,8 +173,6 @@ def simulate(
 
 def _vector(name: str, value, n: int) -> np.ndarray:
     arr = np.atleast_1d(np.asarray(value, dtype=float))
-    if arr.size == 1 and n > 1 and name == "torque_limit":
-        arr = np.full(n, arr[0])
     if arr.shape != (n,):
         raise ParameterError(f"{name} must have {n} entries, one per joint, got {arr.size}")
     if not np.all(np.isfinite(arr)):
