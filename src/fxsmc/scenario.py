@@ -15,7 +15,7 @@ from typing import Any
 
 from .controllers import CONTROLLERS, Controller
 from .disturbances import PAPER_DISTURBANCE_FREQUENCIES, no_disturbance, paper_disturbance
-from .plants import PAPER_NOMINAL, PAPER_TRUE, TwoLinkArm
+from .plants import COBOT_NOMINAL, COBOT_TRUE, PAPER_NOMINAL, PAPER_TRUE, TwoLinkArm
 from .references import constant_reference, experiment_reference, paper_reference
 from .signals import Signal
 from .simulation import INTEGRATORS, Sensor, SimulationResult, simulate
@@ -35,6 +35,8 @@ SIMULATION_KEYS: dict[str, Any] = {
 SENSOR_KEYS: dict[str, Any] = {"encoder_bits": int, "velocity": str, "velocity_cutoff_hz": NUMBER}
 OUTPUT_KEYS: dict[str, Any] = {"every": int}
 PAPER_Q0 = [1.0, 1.5]
+#: plant models: both are the two-link form of eq. (68), with (true, nominal) defaults
+PLANT_MODELS = {"two-link": (PAPER_TRUE, PAPER_NOMINAL), "cobot": (COBOT_TRUE, COBOT_NOMINAL)}
 
 
 @dataclass(frozen=True)
@@ -123,10 +125,10 @@ def _number_list(table: str, key: str, value) -> None:
 def _plant(data: dict) -> tuple[TwoLinkArm, TwoLinkArm]:
     _check_keys("plant", data, {"model": str, "true": dict, "nominal": dict})
     model_name = data.get("model", "two-link")
-    if model_name != "two-link":
-        raise ScenarioError(f"[plant] model must be 'two-link', got {model_name!r}")
+    if model_name not in PLANT_MODELS:
+        raise ScenarioError(f"[plant] model must be one of {', '.join(map(repr, PLANT_MODELS))}, got {model_name!r}")
     parts = []
-    for key, defaults in (("true", PAPER_TRUE), ("nominal", PAPER_NOMINAL)):
+    for key, defaults in zip(("true", "nominal"), PLANT_MODELS[model_name]):
         given = data.get(key, {})
         _check_keys(f"plant.{key}", given, dict.fromkeys(defaults, NUMBER))
         try:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import disturbance_figs, fixed_tsmc_figs, functions_figs, initial_conditions, surfaces_fig, table3
+from . import disturbance_figs, experiment, fixed_tsmc_figs, functions_figs, initial_conditions, sampling, surfaces_fig, table3
 
 #: name used by ``fxsmc reproduce NAME`` -> (module, what it reproduces)
 EXPERIMENTS = {
@@ -12,6 +12,8 @@ EXPERIMENTS = {
     "initial-conditions": (initial_conditions, "Table 2, Fig. 9: initial states I2-I8"),
     "disturbance": (disturbance_figs, "Figs. 10-11: four SMC laws under the disturbance"),
     "table3": (table3, "Table 3: all eight rows beside the paper"),
+    "experiment": (experiment, "Section 5 in simulation, Figs. 13-14: 5 ms loop, 17-bit encoder"),
+    "sampling": (sampling, "control period x encoder resolution study, FCFSMC vs Fixed TSMC"),
 }
 
 __all__ = ["EXPERIMENTS"]

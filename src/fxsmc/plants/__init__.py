@@ -1,6 +1,6 @@
 """Manipulator models."""
 
 from .base import Plant
-from .two_link import PAPER_NOMINAL, PAPER_TRUE, TwoLinkArm
+from .two_link import COBOT_NOMINAL, COBOT_TRUE, PAPER_NOMINAL, PAPER_TRUE, TwoLinkArm
 
-__all__ = ["Plant", "TwoLinkArm", "PAPER_TRUE", "PAPER_NOMINAL"]
+__all__ = ["Plant", "TwoLinkArm", "PAPER_TRUE", "PAPER_NOMINAL", "COBOT_TRUE", "COBOT_NOMINAL"]

@@ -17,6 +17,15 @@ from .base import Plant
 PAPER_TRUE = dict(l1=1.0, l2=0.8, m1=0.5, m2=1.5, I1=5.0, I2=5.0, g=9.81)
 #: Section 4: m1^0 = 0.6 kg, m2^0 = 1.8 kg, I1^0 = I2^0 = 6 kg m^2 (1.2 x true, NOTES.md item 8)
 PAPER_NOMINAL = dict(l1=1.0, l2=0.8, m1=0.6, m2=1.8, I1=6.0, I2=6.0, g=9.81)
+#: Joints 2 and 3 of a small collaborative arm in a vertical plane, for Section 5
+#: (docs/experiment.md says where each number comes from): upper arm 0.26 m and forearm 0.22 m;
+#: 3.8 kg at the elbow (joint-3 drive and upper arm) and 0.7 kg at the forearm end; I1, I2 the
+#: rotor inertias reflected through the 101:1 gearboxes (J_rotor * 101^2 with J_rotor =
+#: 3.0e-5 and 4.6e-5 kg m^2). Chosen so that the eigenvalues of M^-1 lie within the
+#: experiment's m1 = 1.3, m2 = 2.1 (eq. 36): they span [1.32, 2.08].
+COBOT_TRUE = dict(l1=0.26, l2=0.22, m1=3.8, m2=0.7, I1=0.31, I2=0.47, g=9.81)
+#: the controllers' model of it: masses and inertias 1.2 x true, the uncertainty of Section 4
+COBOT_NOMINAL = dict(l1=0.26, l2=0.22, m1=4.56, m2=0.84, I1=0.372, I2=0.564, g=9.81)
 
 
 @dataclass(frozen=True)
@@ -55,6 +64,16 @@ class TwoLinkArm(Plant):
     def paper_nominal(cls) -> "TwoLinkArm":
         """The nominal arm of Section 4 used to build M0, C0, G0 (eq. 11)."""
         return cls(**PAPER_NOMINAL)
+
+    @classmethod
+    def cobot_true(cls) -> "TwoLinkArm":
+        """Joints 2 and 3 of the Section 5 cobot (a documented stand-in: the paper gives no model)."""
+        return cls(**COBOT_TRUE)
+
+    @classmethod
+    def cobot_nominal(cls) -> "TwoLinkArm":
+        """The controllers' nominal model of :meth:`cobot_true` (1.2 x masses and inertias)."""
+        return cls(**COBOT_NOMINAL)
 
     def replace(self, **changes) -> "TwoLinkArm":
         unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
