@@ -1,11 +1,15 @@
 """The decorators for compiled kernels.
 
-Kernels never allocate, so they are compiled without Numba's reference counting: with it,
-every array argument of a call pays atomic increments and decrements, measured at 15-50 ns a
-call, more than the 2x2 solve it wraps. The thin dispatchers (kind code -> kernel) are also
-inlined into their callers at Numba's level (``inline_kernel``), which removes a call with a
-dozen array arguments; inlining whole kernels as well was measured to triple the compile time
-for a 20 % gain, and was left out. Everything is cached on disk, so a process compiles once.
+Kernels never allocate, so they are compiled without Numba's reference counting (NRT): with it,
+every array argument or row view (``kv[0]``, ``H[H_TAU]``) pays atomic increments and
+decrements, measured at 15-50 ns a call. The simulation loops therefore allocate in a thin
+driver and run their steps inside a kernel.
+
+``inline_kernel`` also inlines at Numba's level: the dispatchers (kind code -> kernel), the small
+vector helpers, the closed-form plant dynamics and the per-stage acceleration, which together
+took RK4 from 0.50 s to 0.39 s for the benchmark run. Inlining the control laws as well was
+measured to multiply the first compile time (24 s to 87 s) for no gain, and was left out.
+Everything is cached on disk, so a process compiles each kernel once.
 """
 
 from numba import njit

@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 
-from ._jit import kernel
+from ._jit import inline_kernel, kernel
 
 
-@kernel
+@inline_kernel
 def solve_spd(A, b, out, work):
     """Solve A x = b for symmetric positive definite A into ``out``.
 

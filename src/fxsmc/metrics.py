@@ -20,7 +20,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
-from ._jit import kernel
+from ._jit import inline_kernel
 
 # accumulator layout: 9 per-joint blocks of n, then scalars
 (SETTLE, TMIN, TMAX, TV, ABS_E, JUMP, JUMP_T, SAT, PREV) = range(9)
@@ -37,7 +37,7 @@ def new_accumulator(n: int) -> np.ndarray:
     return acc
 
 
-@kernel
+@inline_kernel
 def metrics_update(acc, t, e, tau, dt_next, threshold):
     """Add one sample (t, e, τ); ``dt_next`` is the time τ is held until the next sample."""
     n = e.shape[0]
@@ -67,7 +67,7 @@ def metrics_update(acc, t, e, tau, dt_next, threshold):
     acc[base + LAST_T] = t
 
 
-@kernel
+@inline_kernel
 def saturation_update(acc, tau_cmd, tau_max):
     """Count one control period, and the joints whose command reached the torque limit."""
     n = tau_cmd.shape[0]

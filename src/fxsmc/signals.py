@@ -36,13 +36,18 @@ def signal_eval(kind, par, t, y, dy, ddy):
         for i in range(n):
             y[i] = par[2 + i]
         base = 2 + n
+        last_rate = math.nan
+        last_exp = 0.0
         for j in range(n_terms):
             o = base + 5 * j
             ch = int(par[o])
             amp = par[o + 2]
             rate = par[o + 3]
             if int(par[o + 1]) == EXP:
-                v = amp * math.exp(rate * t)
+                if rate != last_rate:  # terms are packed sorted by rate: one exp per distinct rate
+                    last_rate = rate
+                    last_exp = math.exp(rate * t)
+                v = amp * last_exp
                 y[ch] += v
                 dy[ch] += rate * v
                 ddy[ch] += rate * rate * v
@@ -127,6 +132,7 @@ class SeriesSignal(Signal):
 
     def pack(self) -> np.ndarray:
         rows = [[t.channel, EXP if t.shape == "exp" else SIN, t.amplitude, t.rate, t.phase] for t in self.terms]
+        rows.sort(key=lambda row: (row[1], row[3]))  # equal exponential rates adjacent (see signal_eval)
         flat = np.array(rows, dtype=float).ravel() if rows else np.empty(0)
         return np.concatenate([[self.n, len(self.terms)], np.asarray(self.offset, dtype=float), flat])
 

@@ -6,7 +6,7 @@ import math
 
 from numba import njit
 
-from .._jit import kernel
+from .._jit import inline_kernel
 
 from ..plants._dispatch import plant_terms
 
@@ -21,7 +21,7 @@ def workspace_shape(n):
     return (2 * n + 6, n)
 
 
-@kernel
+@inline_kernel
 def nominal_terms(par, model_kind, model_par, q, dq, W):
     """Fill W with M0(q), C0(q, q̇) q̇ and G0(q) from the nominal model (eq. 11).
 
@@ -37,7 +37,7 @@ def nominal_terms(par, model_kind, model_par, q, dq, W):
                 M0[i, j] = par[M0_SCALAR] if i == j else 0.0
 
 
-@kernel
+@inline_kernel
 def matvec_add(A, x, out, scale):
     """out += scale * A x."""
     n = x.shape[0]
@@ -48,7 +48,7 @@ def matvec_add(A, x, out, scale):
         out[i] += scale * acc
 
 
-@kernel
+@inline_kernel
 def norm(x):
     acc = 0.0
     for i in range(x.shape[0]):
@@ -56,7 +56,7 @@ def norm(x):
     return math.sqrt(acc)
 
 
-@kernel
+@inline_kernel
 def norm_sum(a, b):
     """||a + b||."""
     acc = 0.0

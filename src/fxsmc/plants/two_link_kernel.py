@@ -5,13 +5,13 @@ from __future__ import annotations
 import math
 
 
-from .._jit import kernel
+from .._jit import inline_kernel
 
 # layout of the packed parameter vector
 L1, L2, M1, M2, I1, I2, GRAV = range(7)
 
 
-@kernel
+@inline_kernel
 def two_link_terms(par, q, dq, M, cq, g):
     """M(q), C(q, q̇) q̇ and G(q) of eq. (68).
 
@@ -33,3 +33,34 @@ def two_link_terms(par, q, dq, M, cq, g):
     c12 = math.cos(q[0] + q[1])
     g[0] = (m1 + m2) * grav * l1 * math.cos(q[0]) + m2 * grav * l2 * c12
     g[1] = m2 * l2 * grav * c12
+
+
+@inline_kernel
+def two_link_forward(par, q, dq, f, ddq):
+    """q̈ = M(q)^-1 (f - C q̇ - G) of eq. (68) in closed form (f = τ + τ_d).
+
+    The same model as :func:`two_link_terms`, in scalars: no intermediate arrays, so the
+    compiler keeps everything in registers (this is the integrator's inner loop).
+    Returns False if M is not positive definite.
+    """
+    l1, l2, m1, m2 = par[L1], par[L2], par[M1], par[M2]
+    q1, q2, w1, w2 = q[0], q[1], dq[0], dq[1]
+    c2 = math.cos(q2)
+    s2 = math.sin(q2)
+    a = m2 * l1 * l2
+    b = m2 * l2 * l2
+    m11 = (m1 + m2) * l1 * l1 + b + 2.0 * a * c2 + par[I1]
+    m12 = b + a * c2
+    m22 = b + par[I2]
+    grav = par[GRAV]
+    c12 = math.cos(q1 + q2)
+    g2 = m2 * l2 * grav * c12
+    g1 = (m1 + m2) * grav * l1 * math.cos(q1) + g2
+    r1 = f[0] + a * s2 * w2 * (2.0 * w1 + w2) - g1
+    r2 = f[1] - a * s2 * w1 * w1 - g2
+    det = m11 * m22 - m12 * m12
+    if not det > 0.0:
+        return False
+    ddq[0] = (m22 * r1 - m12 * r2) / det
+    ddq[1] = (m11 * r2 - m12 * r1) / det
+    return True

@@ -23,13 +23,12 @@ import math
 import numpy as np
 from numba import njit
 
-from .._jit import kernel
+from .._jit import inline_kernel, kernel
 
-from .._linalg import solve_spd
 from ..controllers._common import workspace_shape
 from ..controllers._dispatch import controller_torque
 from ..metrics import metrics_update, saturation_update
-from ..plants._dispatch import plant_terms
+from ..plants._dispatch import plant_forward
 from ..signals import signal_eval
 
 EULER, RK4, DOPRI5 = 0, 1, 2
@@ -49,22 +48,20 @@ def record_width(n: int) -> int:
     return 1 + 9 * n
 
 
-@kernel
+@inline_kernel
 def _accel(plant_kind, plant_par, dist_kind, dist_par, t, q, dq, tau, ddq, M, L, v):
     """q̈ = M(q)^-1 (τ + τ_d(t) - C q̇ - G) of the true plant; False if M is not positive definite.
 
     ``M`` and ``L`` are n x n scratch matrices, ``v`` a (6, n) scratch array."""
-    n = q.shape[0]
-    cq, g, rhs = v[0], v[1], v[2]
-    plant_terms(plant_kind, plant_par, q, dq, M, cq, g)
+    f = v[2]
     if dist_kind != 0:
         signal_eval(dist_kind, dist_par, t, v[3], v[4], v[5])
-        for i in range(n):
-            rhs[i] = tau[i] + v[3, i] - cq[i] - g[i]
+        for i in range(q.shape[0]):
+            f[i] = tau[i] + v[3, i]
     else:
-        for i in range(n):
-            rhs[i] = tau[i] - cq[i] - g[i]
-    return solve_spd(M, rhs, ddq, L)
+        for i in range(q.shape[0]):
+            f[i] = tau[i]
+    return plant_forward(plant_kind, plant_par, q, dq, f, ddq, M, v[0], v[1], L)
 
 
 @kernel
@@ -121,7 +118,7 @@ def _record(out, row, t, q, dq, H):
         out[row, 1 + 8 * n + i] = H[H_P2, i]
 
 
-@kernel
+@inline_kernel
 def _check_state(x, limit):
     for i in range(x.shape[0]):
         if not math.isfinite(x[i]):
@@ -139,6 +136,16 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, H, acc, out):
     state that failed is not recorded and the run stops.
     """
     n = x.shape[0] // 2
+    # all allocation happens here; the loop runs in a kernel without reference counting, where
+    # taking a row view (kv[0], H[H_TAU]) costs nothing (under NRT each view costs two atomics)
+    return _fixed_loop(sys_, cfg, k_begin, k_end, n_steps, x, H, acc, out, np.zeros((n, n)), np.zeros((n, n)),
+                       np.zeros((6, n)), np.zeros(workspace_shape(n)), np.zeros((4, n)), np.zeros((4, n)),
+                       np.zeros((5, n)))
+
+
+@kernel
+def _fixed_loop(sys_, cfg, k_begin, k_end, n_steps, x, H, acc, out, Ms, Ls, v, W, kq, kv, tmp):
+    n = x.shape[0] // 2
     t0, dt = cfg[CFG_T0], cfg[CFG_DT]
     ctrl_every = int(cfg[CFG_CTRL_EVERY])
     keep = int(cfg[CFG_KEEP])
@@ -146,30 +153,28 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, H, acc, out):
     method = int(cfg[CFG_INTEGRATOR])
     tau_max = sys_[10]
     pk, pp, dk, dp = sys_[0], sys_[1], sys_[8], sys_[9]
-    Ms = np.zeros((n, n))
-    Ls = np.zeros((n, n))
-    v = np.zeros((6, n))
-    W = np.zeros(workspace_shape(n))
-    qm, dqm = np.empty(n), np.empty(n)
-    e = np.empty(n)
-    # RK4 stages: k1..k4 for q̇ and q̈, a trial state
-    kq = np.empty((4, n))
-    kv = np.empty((4, n))
-    qs, vs = np.empty(n), np.empty(n)
+    qm, dqm, e, qs, vs = tmp[0], tmp[1], tmp[2], tmp[3], tmp[4]
     q = x[:n]
     dq = x[n:]
     threshold = cfg[CFG_THRESHOLD]
+    # countdowns instead of k % period: an integer division per step is measurable here
+    to_control = (-k_begin) % ctrl_every
+    to_keep = (-k_begin) % keep
     for k in range(k_begin, k_end):
         t = t0 + k * dt
-        if k % ctrl_every == 0:
+        if to_control == 0:
+            to_control = ctrl_every
             _measure(cfg, k, q, dq, H, qm, dqm)
             _control(sys_, t, qm, dqm, H, W)
             saturation_update(acc, H[H_CMD], tau_max)
         for i in range(n):
             e[i] = q[i] - H[H_QD, i]
         metrics_update(acc, t, e, H[H_TAU], dt if k < n_steps else 0.0, threshold)
-        if k % keep == 0:
+        to_control -= 1
+        if to_keep == 0:
+            to_keep = keep
             _record(out, k // keep, t, q, dq, H)
+        to_keep -= 1
         if k == n_steps:
             return OK, k + 1
         tau = H[H_TAU]
@@ -250,6 +255,14 @@ def run_dopri5(sys_, cfg, x, H, acc, out, counters):
     ``counters`` receives [accepted steps, rejected steps, right-hand-side evaluations, samples].
     Returns (status, samples taken).
     """
+    n = x.shape[0] // 2
+    # allocate here, run the loop without reference counting (see run_fixed)
+    return _dopri5_loop(sys_, cfg, x, H, acc, out, counters, np.zeros((n, n)), np.zeros((n, n)), np.zeros((6, n)),
+                        np.zeros(workspace_shape(n)), np.zeros((7, 2 * n)), np.zeros((5, 2 * n)))
+
+
+@kernel
+def _dopri5_loop(sys_, cfg, x, H, acc, out, counters, Ms, Ls, v, W, K, tmp):
     m = x.shape[0]
     n = m // 2
     t0, t_final, grid = cfg[CFG_T0], cfg[CFG_T_FINAL], cfg[CFG_DT]
@@ -259,15 +272,9 @@ def run_dopri5(sys_, cfg, x, H, acc, out, counters):
     max_steps = int(cfg[CFG_MAX_STEPS])
     threshold = cfg[CFG_THRESHOLD]
     n_samples = int(math.floor((t_final - t0) / grid + 1e-9)) + 1
-    Ms, Ls, v = np.zeros((n, n)), np.zeros((n, n)), np.zeros((6, n))
-    W = np.zeros(workspace_shape(n))
     tau_max = sys_[10]
-    K = np.zeros((7, m))
-    y_new = np.empty(m)
-    ys = np.empty(m)
-    r5 = np.empty(m)
-    yi = np.empty(m)
-    e = np.empty(n)
+    y_new, ys, r5, yi = tmp[0], tmp[1], tmp[2], tmp[3]
+    e = tmp[4, :n]
     t = t0
     if not _rhs(sys_, t, x, K[0], H, W, Ms, Ls, v):
         return SINGULAR, 0
