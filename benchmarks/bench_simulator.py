@@ -45,11 +45,11 @@ def c_library(tmp: str):
     lib = Path(tmp) / "libfcfsmc.so"
     subprocess.check_call(["gcc", "-O2", "-shared", "-fPIC", str(HERE / "fcfsmc_loop.c"), "-o", str(lib), "-lm"])
     c = ctypes.CDLL(str(lib))
-    c.run.argtypes = [ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_void_p]
+    c.run.argtypes = [ctypes.c_double, ctypes.c_double, ctypes.c_int, ctypes.c_double, ctypes.c_double, ctypes.c_void_p]
 
-    def run(rk4: bool):
+    def run(rk4: bool, p: float, q: float):
         out = np.zeros(9)
-        c.run(T_FINAL, DT, int(rk4), out.ctypes.data)
+        c.run(T_FINAL, DT, int(rk4), p, q, out.ctypes.data)
         return out
 
     return run
@@ -119,22 +119,29 @@ def main() -> None:
 
     arm = TwoLinkArm.paper_true()
     rows = []
+    # Table 1's p = 0.5, q = 1.5 take fxsmc's square-root paths for |x|^0.5, |x|^-0.5, |x|^1.5
+    # (functions._pow); p = 0.6, q = 1.4 go through pow everywhere, like the C loop always does
     with tempfile.TemporaryDirectory() as tmp:
         c_run = c_library(tmp)
-        for integrator in ("rk4", "euler"):
-            def fx(integ=integrator):
-                return simulate(arm, FCFSMC(), q0=[1.0, 1.5], t_final=T_FINAL, dt=DT, integrator=integ, keep_every=100_000)
-            fx()  # compile
-            t_fx, res = best_of(fx)
-            t_c, c_out = best_of(lambda: c_run(integrator == "rk4"))
-            short = 0.05
-            t_np, _ = best_of(lambda: numpy_loop(short, integrator == "rk4"), repeat=1)
-            t_np *= T_FINAL / short
-            agree = np.allclose(res.metrics.settling_time, c_out[:2], atol=2e-5)
-            rows.append((integrator, t_fx, t_c, t_np, agree))
-    print(f"{'integrator':<10} {'fxsmc':>9} {'C -O2':>9} {'NumPy':>10} {'fxsmc/C':>8} {'NumPy/fxsmc':>12}  same settling times as C")
-    for integ, t_fx, t_c, t_np, agree in rows:
-        print(f"{integ:<10} {t_fx:8.3f}s {t_c:8.3f}s {t_np:9.1f}s {t_fx / t_c:8.2f} {t_np / t_fx:12.0f}  {agree}")
+        for p, q in ((0.5, 1.5), (0.6, 1.4)):
+            for integrator in ("rk4", "euler"):
+                def fx(integ=integrator, p=p, q=q):
+                    return simulate(arm, FCFSMC(p=p, q=q), q0=[1.0, 1.5], t_final=T_FINAL, dt=DT, integrator=integ,
+                                    keep_every=100_000)
+                fx()  # compile
+                t_fx, res = best_of(fx)
+                t_c, c_out = best_of(lambda: c_run(integrator == "rk4", p, q))
+                t_np = None
+                if p == 0.5:
+                    short = 0.05
+                    t_np, _ = best_of(lambda: numpy_loop(short, integrator == "rk4"), repeat=1)
+                    t_np *= T_FINAL / short
+                agree = np.allclose(res.metrics.settling_time, c_out[:2], atol=2e-5)
+                rows.append((f"p={p}, q={q}", integrator, t_fx, t_c, t_np, agree))
+    print(f"{'gains':<14} {'integrator':<10} {'fxsmc':>9} {'C -O2':>9} {'NumPy':>10} {'fxsmc/C':>8} {'NumPy/fxsmc':>12}  same settling times as C")
+    for gains, integ, t_fx, t_c, t_np, agree in rows:
+        np_cols = f"{t_np:9.1f}s {t_np / t_fx:12.0f}" if t_np else f"{'-':>10} {'-':>12}"
+        print(f"{gains:<14} {integ:<10} {t_fx:8.3f}s {t_c:8.3f}s {np_cols.split()[0]:>10} {t_fx / t_c:8.2f} {np_cols.split()[1]:>12}  {agree}")
     print("(NumPy timed on a 0.05 s horizon and scaled linearly to 5 s)\n")
 
     grid = 1e-4
@@ -148,7 +155,7 @@ def main() -> None:
     print(f"dopri5 rtol 1e-8, metrics grid {grid:g} s: {t_ad * 1e3:.1f} ms, {res_ad.info['accepted_steps']} steps "
           f"({res_ad.info['rhs_evaluations']} evaluations); settling {res_ad.metrics.settling_time} vs rk4 dt=1e-6 "
           f"{ref.metrics.settling_time}: max difference {diff:.2e} s (target 1e-3 s, 20 ms)")
-    print(f"ratio dopri5 / rk4 dt=1e-5: {t_ad / rows[0][1]:.3f}")
+    print(f"ratio dopri5 / rk4 dt=1e-5: {t_ad / rows[0][2]:.3f}")
 
 
 if __name__ == "__main__":

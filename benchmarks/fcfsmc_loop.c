@@ -30,10 +30,11 @@ static void accel(const Arm *a, const double *q, const double *dq, const double 
 static double sgn(double x) { return (x > 0) - (x < 0); }
 static double sigp(double x, double a) { return x == 0 ? 0 : sgn(x) * pow(fabs(x), a); }
 
-/* out: settle[2], tmin[2], tmax[2], tv, mae, energy_sum */
-void run(double t_final, double dt, int rk4, double *out) {
+/* out: settle[2], tmin[2], tmax[2], tv, mae, energy_sum. p and q are runtime values, as the
+ * gains of the compiled Python loop are. */
+void run(double t_final, double dt, int rk4, double p, double qq, double *out) {
     Arm tr = {1.0, 0.8, 0.5, 1.5, 5.0, 5.0, 9.81}, nom = {1.0, 0.8, 0.6, 1.8, 6.0, 6.0, 9.81};
-    const double p = 0.5, qq = 1.5, delta = 0.01, r = 1.2, k = 1, K0 = 2, K1 = 2, K2 = 2;
+    const double delta = 0.01, r = 1.2, k = 1, K0 = 2, K1 = 2, K2 = 2;
     const double b0 = 12, b1 = 2.2, b2 = 2.8, m1 = 0.09, m2 = 0.2, s0 = 5e-3, thr = 1e-4;
     const double gamma = (m2 - m1) / (m2 + m1);
     const double l1 = (0.5 * p * p - 2.5 * p + 3) * pow(delta, p - 1);

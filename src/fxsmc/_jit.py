@@ -6,9 +6,10 @@ decrements, measured at 15-50 ns a call. The simulation loops therefore allocate
 driver and run their steps inside a kernel.
 
 ``inline_kernel`` also inlines at Numba's level: the dispatchers (kind code -> kernel), the small
-vector helpers, the closed-form plant dynamics and the per-stage acceleration, which together
-took RK4 from 0.50 s to 0.39 s for the benchmark run. Inlining the control laws as well was
-measured to multiply the first compile time (24 s to 87 s) for no gain, and was left out.
+vector helpers, the closed-form plant dynamics, the per-stage acceleration, the sensor and the
+control step; with the square-root paths of ``functions._pow`` they took the benchmark's RK4 run
+from 0.50 s to 0.32 s (C: 0.285 s). Inlining the control laws themselves as well was measured to
+multiply the first compile time (24 s to 87 s) for no gain, and was left out.
 Everything is cached on disk, so a process compiles each kernel once.
 """
 

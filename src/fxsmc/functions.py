@@ -40,13 +40,27 @@ def _sgn(x):
 
 
 @njit(cache=True, inline="always")
+def _pow(ax, a):
+    """ax**a for ax > 0, with square-root paths for the half-integer exponents of Table 1
+    (p = 0.5 and q = 1.5 give |x|^0.5, |x|^-0.5 and |x|^1.5): a square root costs a quarter
+    of a general pow, and these are most of the pows of a control step."""
+    if a == 0.5:
+        return math.sqrt(ax)
+    if a == -0.5:
+        return 1.0 / math.sqrt(ax)
+    if a == 1.5:
+        return ax * math.sqrt(ax)
+    return ax**a
+
+
+@njit(cache=True, inline="always")
 def _abs_pow(x, a):
     """|x|**a, defined as 0 at x = 0 for every a (the limit for a > 0, and the paper's convention
     for the slopes p|x|^(p-1) etc. that are only evaluated away from 0)."""
     ax = abs(x)
     if ax == 0.0:
         return 0.0
-    return ax**a
+    return _pow(ax, a)
 
 
 @njit(cache=True, inline="always")
@@ -69,7 +83,7 @@ def _s_p_l(x, p, delta, l1, l2, l3):
     """s^p(x) of eq. (15) with precomputed l1, l2, l3 of eq. (16)."""
     ax = abs(x)
     if ax >= delta:
-        return _sgn(x) * ax**p
+        return _sgn(x) * _pow(ax, p)
     return l1 * x + l2 * x * ax + l3 * x * x * x
 
 
@@ -78,7 +92,7 @@ def _f_p_l(x, p, delta, l1, l2, l3):
     """f^p(x) = s^p'(x) of eq. (17) with precomputed coefficients."""
     ax = abs(x)
     if ax >= delta:
-        return p * ax ** (p - 1.0)
+        return p * _pow(ax, p - 1.0)
     return l1 + 2.0 * l2 * ax + 3.0 * l3 * x * x
 
 
@@ -120,7 +134,7 @@ def _fixed_tsm(x, p, delta1):
     """s1^p(x) of eq. (26) (Su et al.): sig^p outside, the chord delta1^(p-1) x inside."""
     ax = abs(x)
     if ax >= delta1:
-        return _sgn(x) * ax**p
+        return _sgn(x) * _pow(ax, p)
     return delta1 ** (p - 1.0) * x
 
 
@@ -130,7 +144,7 @@ def _fixed_tsm_slope(x, p, delta1):
     (NOTES.md item 5); this jump is what makes the Fixed TSMC torque jump."""
     ax = abs(x)
     if ax >= delta1:
-        return p * ax ** (p - 1.0)
+        return p * _pow(ax, p - 1.0)
     return delta1 ** (p - 1.0)
 
 

@@ -64,7 +64,7 @@ def _accel(plant_kind, plant_par, dist_kind, dist_par, t, q, dq, tau, ddq, M, L,
     return plant_forward(plant_kind, plant_par, q, dq, f, ddq, M, v[0], v[1], L)
 
 
-@kernel
+@inline_kernel
 def _control(sys_, t, qm, dqm, H, W):
     """Evaluate the law at time t on measured (qm, q̇m); write command, saturated τ, parts, s."""
     model_kind, model_par = sys_[2], sys_[3]
@@ -79,7 +79,7 @@ def _control(sys_, t, qm, dqm, H, W):
         H[H_TAU, i] = min(max(c, -tau_max[i]), tau_max[i])
 
 
-@kernel
+@inline_kernel
 def _measure(cfg, k, q, dq, H, qm, dqm):
     """Encoder quantisation and velocity by differencing (or the true state when ideal)."""
     n = q.shape[0]
