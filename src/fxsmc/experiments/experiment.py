@@ -14,6 +14,7 @@ quantised, sampled loop can hold.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -43,6 +44,7 @@ class LoopSettings:
     t_final: float = 20.0
     threshold: float = 1e-2
     s0: float = 5e-3  # Table 1's boundary layer, which Section 5 keeps ("other parameters as Table 1")
+    M0: str = "nominal"  # the M0 reading of the SMC laws (NOTES.md item 7)
     plant: TwoLinkArm = field(default_factory=TwoLinkArm.cobot_true)
     model: TwoLinkArm = field(default_factory=TwoLinkArm.cobot_nominal)
 
@@ -50,12 +52,12 @@ class LoopSettings:
         return Sensor(encoder_bits=self.encoder_bits, velocity=self.velocity, velocity_cutoff_hz=self.velocity_cutoff_hz)
 
 
-def section5_controller(name: str, model: TwoLinkArm, s0: float = 5e-3) -> Controller:
+def section5_controller(name: str, model: TwoLinkArm, s0: float = 5e-3, M0: str = "nominal") -> Controller:
     """Section 5's gains: b0 = 18, b1 = 5, b2 = 8, m1 = 1.3, m2 = 2.1; K0 = K1 = K2 = 1.2 I and
     k = 1 for FCFSMC and Fixed TSMC; SFSMC with K3 = K4 = 2 I, v1 = 2.5, v2 = 0.5, β = 1.9, its
     other parameters from Table 1 and a boundary layer (Remark 12); PD k_p = diag(200, 200),
     k_d = diag(100, 80)."""
-    bounds = dict(b0=18.0, b1=5.0, m1=1.3, m2=2.1, model=model)
+    bounds = dict(b0=18.0, b1=5.0, m1=1.3, m2=2.1, M0=M0, model=model)
     if name == "fcfsmc":
         return FCFSMC(b2=8.0, K0=1.2, K1=1.2, K2=1.2, k=1.0, s0=s0, **bounds)
     if name == "fixed-tsmc":
@@ -71,7 +73,7 @@ def run_loop(name: str, settings: LoopSettings = LoopSettings(), *, control_peri
              sensor: Sensor | None = None) -> SimulationResult:
     """One Section 5 run; ``control_period``/``sensor`` override the settings (sampling study)."""
     period = settings.control_period if control_period is None else control_period
-    return simulate(settings.plant, section5_controller(name, settings.model, settings.s0), experiment_reference(),
+    return simulate(settings.plant, section5_controller(name, settings.model, settings.s0, settings.M0), experiment_reference(),
                     q0=[0.0, 0.0], dq0=[0.0, 0.0], t_final=settings.t_final, dt=settings.dt, integrator="rk4",
                     control_period=period, sensor=settings.sensor() if sensor is None else sensor,
                     torque_limit=list(settings.torque_limit), keep_every=max(1, int(round(period / settings.dt))))
@@ -93,7 +95,8 @@ def summary(result: SimulationResult, threshold: float) -> dict:
     )
 
 
-def run(out: Path, settings: LoopSettings = LoopSettings(), M0: str = "nominal", progress=None) -> dict:
+def run(out: Path, settings: LoopSettings | None = None, M0: str = "nominal", progress=None) -> dict:
+    settings = LoopSettings(M0=M0) if settings is None else settings
     runs = {}
     for k, name in enumerate(CONTROLLERS):
         runs[name] = run_loop(name, settings)
@@ -103,13 +106,13 @@ def run(out: Path, settings: LoopSettings = LoopSettings(), M0: str = "nominal",
     # the boundary layer: Table 1's s0 against wider ones, for the three SMC laws
     study = {}
     for s0 in (5e-3, 0.05, 0.2, 0.5):
-        wide = LoopSettings(**{**settings.__dict__, "s0": s0})
+        wide = dataclasses.replace(settings, s0=s0)
         study[f"{s0:g}"] = {name: summary(run_loop(name, wide), settings.threshold) for name in CONTROLLERS[:3]}
     data["boundary_layer_study"] = study
     data["settings"] = dict(control_period=settings.control_period, dt=settings.dt, encoder_bits=settings.encoder_bits,
                             velocity=settings.velocity, velocity_cutoff_hz=settings.velocity_cutoff_hz,
                             torque_limit=list(settings.torque_limit), t_final=settings.t_final,
-                            convergence_threshold=settings.threshold, s0=settings.s0,
+                            convergence_threshold=settings.threshold, s0=settings.s0, M0=settings.M0,
                             plant=settings.plant.__dict__, model=settings.model.__dict__,
                             inverse_mass_eigenvalues=list(settings.plant.inverse_mass_eigenvalue_range()))
     files = [save(plotting.tracking_figure(runs, "Fig. 13 (simulated): tracking of joints 2 and 3, 5 ms loop", error_ylim=0.05), out, "fig13_experiment_tracking.png"),

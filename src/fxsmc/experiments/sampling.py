@@ -25,32 +25,29 @@ ENCODERS = {"ideal": None, "17 bit": 17, "14 bit": 14, "12 bit": 12}
 LAWS = ("fcfsmc", "fixed-tsmc")
 
 
-def measure(result, period: float) -> dict:
+def measure(result) -> dict:
+    """Errors and chattering after convergence; ``run_loop`` keeps one sample per control period."""
     late = result.t >= 10.0
-    tau = result.tau[late]
-    step = max(1, int(round(period / (result.t[1] - result.t[0]))))
-    per_period = np.abs(np.diff(tau[::step], axis=0)).sum(axis=1)
+    per_period = np.abs(np.diff(result.tau[late], axis=0)).sum(axis=1)
     return dict(max_abs_error=np.abs(result.e[late]).max(axis=0).tolist(),
                 chattering=float(per_period.mean()), total_variation=result.metrics.total_variation,
                 max_torque_jump=result.metrics.max_torque_jump, status=result.status)
 
 
-def run(out: Path, settings: LoopSettings = LoopSettings(), M0: str = "nominal", progress=None) -> dict:
+def run(out: Path, settings: LoopSettings | None = None, M0: str = "nominal", progress=None) -> dict:
+    settings = LoopSettings(M0=M0) if settings is None else settings
     rows = []
     total = len(PERIODS) * len(ENCODERS) * len(LAWS)
     done = 0
     for pname, period in PERIODS.items():
         for ename, bits in ENCODERS.items():
             for law in LAWS:
-                if period is None:
-                    sensor = Sensor(encoder_bits=bits, velocity="true")
-                    result = run_loop(law, settings, control_period=settings.dt, sensor=sensor)
-                    used = settings.dt
+                if period is None:  # the law at every integration step, with the true velocity
+                    result = run_loop(law, settings, control_period=settings.dt, sensor=Sensor(encoder_bits=bits))
                 else:
-                    sensor = Sensor(encoder_bits=bits, velocity="difference")
-                    result = run_loop(law, settings, control_period=period, sensor=sensor)
-                    used = period
-                rows.append(dict(control_period=pname, encoder=ename, controller=law, **measure(result, used)))
+                    result = run_loop(law, settings, control_period=period,
+                                      sensor=Sensor(encoder_bits=bits, velocity="difference"))
+                rows.append(dict(control_period=pname, encoder=ename, controller=law, **measure(result)))
                 done += 1
                 if progress:
                     progress(done / total)
