@@ -7,27 +7,32 @@ import pytest
 
 from fxsmc import FCFSMC, Sensor, simulate
 from fxsmc._validation import ParameterError
+from fxsmc._kinds import INTEGRATOR_RK4, VELOCITY_DIFFERENCE, VELOCITY_TRUE
+from fxsmc.plugins import IN
 from fxsmc.simulation import _loop
+from fxsmc.simulation._system import Config, new_workspace
 
 
-def measure_config(sensor: Sensor, period: float) -> np.ndarray:
-    cfg = np.zeros(_loop.CFG_SIZE)
-    cfg[_loop.CFG_DT] = period
-    cfg[_loop.CFG_CTRL_EVERY] = 1
-    cfg[_loop.CFG_QUANTUM] = sensor.quantum
-    cfg[_loop.CFG_VEL_MODE] = _loop.VEL_DIFFERENCE if sensor.velocity == "difference" else _loop.VEL_TRUE
-    cfg[_loop.CFG_VEL_ALPHA] = sensor.filter_alpha(period)
-    return cfg
+def measure_config(sensor: Sensor, period: float) -> Config:
+    return Config(t0=0.0, dt=period, ctrl_every=1, quantum=sensor.quantum,
+                  velocity=VELOCITY_DIFFERENCE if sensor.velocity == "difference" else VELOCITY_TRUE,
+                  velocity_alpha=sensor.filter_alpha(period), threshold=1e-4, divergence_limit=1e6, keep_every=1,
+                  integrator=INTEGRATOR_RK4, rtol=1e-8, atol=1e-10, t_final=1.0, max_steps=1)
+
+
+def measure(cfg, k, q, dq, ws):
+    """The loop's sensor step; returns the measured (q, q̇) it hands the law."""
+    _loop._measure(cfg, k, np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(dq, dtype=float), ws)
+    return ws.x_law[IN.q], ws.x_law[IN.dq]
 
 
 def test_quantised_positions_lie_on_the_encoder_grid(rng):
     sensor = Sensor(encoder_bits=17)
     cfg = measure_config(sensor, 5e-3)
-    H = np.zeros((_loop.H_ROWS, 2))
-    qm, dqm = np.empty(2), np.empty(2)
+    ws = new_workspace(2, 1, 1)
     quantum = 2 * math.pi / 2**17
     for q in rng.uniform(-3, 3, (200, 2)):
-        _loop._measure(cfg, 0, q, np.zeros(2), H, qm, dqm)
+        qm, dqm = measure(cfg, 0, q, np.zeros(2), ws)
         steps = qm / quantum
         assert steps == pytest.approx(np.round(steps), abs=1e-6)
         assert np.all(np.abs(qm - q) <= quantum / 2 + 1e-15)
@@ -37,12 +42,11 @@ def test_differenced_velocity_of_a_known_motion(rng):
     period, bits = 5e-3, 17
     quantum = 2 * math.pi / 2**bits
     cfg = measure_config(Sensor(encoder_bits=bits, velocity="difference"), period)
-    H = np.zeros((_loop.H_ROWS, 2))
-    qm, dqm = np.empty(2), np.empty(2)
+    ws = new_workspace(2, 1, 1)
     v = np.array([0.3, -1.1])
     for k in range(100):
         q = 0.2 + v * k * period
-        _loop._measure(cfg, k, q, v, H, qm, dqm)
+        qm, dqm = measure(cfg, k, q, v, ws)
         if k > 0:
             # one quantum of error at each end of the difference, divided by the period
             assert np.all(np.abs(dqm - v) <= quantum / period + 1e-12)
@@ -51,10 +55,9 @@ def test_differenced_velocity_of_a_known_motion(rng):
 def test_filtered_velocity_converges_to_a_constant_rate():
     period = 1e-3
     cfg = measure_config(Sensor(velocity="difference", velocity_cutoff_hz=20.0), period)
-    H = np.zeros((_loop.H_ROWS, 1))
-    qm, dqm = np.empty(1), np.empty(1)
+    ws = new_workspace(1, 1, 1)
     for k in range(400):
-        _loop._measure(cfg, k, np.array([0.5 * k * period]), np.array([0.0]), H, qm, dqm)
+        qm, dqm = measure(cfg, k, [0.5 * k * period], [0.0], ws)
     assert dqm[0] == pytest.approx(0.5, rel=1e-6)
 
 

@@ -151,11 +151,14 @@ def test_adaptive_refuses_discontinuous_laws(arm):
 
 
 def test_runs_with_other_parameters_reuse_the_compiled_loop(arm):
-    """Gains and models are runtime data: a sweep gives different results without recompiling."""
+    """Gains, models and laws are runtime data: a sweep gives different results without recompiling."""
+    from fxsmc import NFTSMC, FixedTSMC
     from fxsmc.simulation import _loop
 
     before = len(_loop.run_fixed.signatures)
     a = simulate(arm, FCFSMC(K0=1.0), q0=Q0, t_final=0.02, dt=1e-4)
     b = simulate(TwoLinkArm(m2=2.0), FCFSMC(K0=3.0, M0="scalar"), q0=Q0, t_final=0.02, dt=1e-4, integrator="euler")
     assert not np.allclose(a.tau[-1], b.tau[-1])
+    for law in (FixedTSMC(), SFSMC(), NFTSMC(), PDGravity(), OpenLoop(torque=1.0)):
+        simulate(arm, law, q0=Q0, t_final=0.01, dt=1e-4)
     assert len(_loop.run_fixed.signatures) == max(before, 1)

@@ -1,19 +1,94 @@
-"""The decorators for compiled kernels.
+"""Decorators for compiled kernels, with a disk cache that cannot go stale.
 
+Cache
+-----
+Numba's own disk cache checks only the file that defines a function. A kernel that inlines or
+calls kernels from other files (the loop inlines the plant, the sensor, the metrics...) would be
+served from the cache after one of those files changed: measured, an edit of
+``functions._pow`` left the cached FCFSMC torque at its old value. Every fxsmc kernel is
+therefore cached under one stamp: a hash of all of the package's own sources, of the Numba,
+NumPy and Python versions. An edit, a pull or an upgrade recompiles everything once; nothing else
+does. The cache lives in each module's ``__pycache__`` when that is writable, else in the
+user-wide cache folder (as Numba does).
+
+No reference counting
+---------------------
 Kernels never allocate, so they are compiled without Numba's reference counting (NRT): with it,
-every array argument or row view (``kv[0]``, ``H[H_TAU]``) pays atomic increments and
-decrements, measured at 15-50 ns a call. The simulation loops therefore allocate in a thin
-driver and run their steps inside a kernel.
+every array argument or row view pays atomic increments and decrements, measured at 15-50 ns a
+call. The simulation loops therefore allocate in a thin driver and run their steps in a kernel.
 
 ``inline_kernel`` also inlines at Numba's level: the dispatchers (kind code -> kernel), the small
 vector helpers, the closed-form plant dynamics, the per-stage acceleration, the sensor and the
 control step; with the square-root paths of ``functions._pow`` they took the benchmark's RK4 run
-from 0.50 s to 0.32 s (C: 0.285 s). Inlining the control laws themselves as well was measured to
-multiply the first compile time (24 s to 87 s) for no gain, and was left out.
-Everything is cached on disk, so a process compiles each kernel once.
+from 0.50 s to 0.32 s (C: 0.285 s). Inlining the control laws as well multiplied the first compile
+time (24 s to 87 s) for no gain; laws are called through a function pointer instead (see
+:mod:`fxsmc.plugins`), which is what lets a user's own law run in the same compiled loop.
 """
 
-from numba import njit
+from __future__ import annotations
 
-kernel = njit(cache=True, _nrt=False)
-inline_kernel = njit(cache=True, _nrt=False, inline="always")
+import hashlib
+import sys
+from pathlib import Path
+
+import numba
+import numpy
+from numba import njit
+from numba.core.caching import CompileResultCacheImpl, FunctionCache, InTreeCacheLocator, UserWideCacheLocator
+
+PACKAGE_ROOT = Path(__file__).resolve().parent
+
+
+def source_stamp(root: Path = PACKAGE_ROOT) -> str:
+    """Hash of every ``.py`` file of the package (path and content) and of the tool versions."""
+    digest = hashlib.sha256()
+    for version in (numba.__version__, numpy.__version__, sys.version):
+        digest.update(version.encode())
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+PACKAGE_STAMP = source_stamp()
+
+
+class _InTreeLocator(InTreeCacheLocator):
+    def get_source_stamp(self):
+        return PACKAGE_STAMP
+
+
+class _UserWideLocator(UserWideCacheLocator):
+    def get_source_stamp(self):
+        return PACKAGE_STAMP
+
+
+class _PackageCacheImpl(CompileResultCacheImpl):
+    _locator_classes = [_InTreeLocator, _UserWideLocator]
+
+
+class _PackageCache(FunctionCache):
+    _impl_class = _PackageCacheImpl
+
+
+def _cached(dispatcher):
+    # what Dispatcher.enable_caching() does, with the package-wide stamp
+    dispatcher._cache = _PackageCache(dispatcher.py_func)
+    return dispatcher
+
+
+def jit(fn=None, **options):
+    """``numba.njit`` with the package-wide cache (NRT stays on: for drivers that allocate)."""
+    if fn is None:
+        return lambda f: _cached(njit(**options)(f))
+    return _cached(njit(**options)(fn))
+
+
+def kernel(fn):
+    """A compiled kernel: no allocation, no reference counting, package-wide cache."""
+    return _cached(njit(_nrt=False)(fn))
+
+
+def inline_kernel(fn):
+    """A compiled kernel inlined into its callers at Numba's level."""
+    return _cached(njit(_nrt=False, inline="always")(fn))

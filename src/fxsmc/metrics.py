@@ -18,14 +18,17 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from numba import njit
+from ._jit import inline_kernel, kernel
+from ._layout import Layout
 
-from ._jit import inline_kernel
-
-# accumulator layout: 9 per-joint blocks of n, then scalars
-(SETTLE, TMIN, TMAX, TV, ABS_E, JUMP, JUMP_T, SAT, PREV) = range(9)
-N_BLOCKS = 9
-(ENERGY_SUM, ENERGY_INT, COUNT, CTRL_COUNT, LAST_T, N_SCALARS) = range(6)
+# accumulator layout: per-joint blocks of n (block b, joint i at b*n + i), then the scalars
+ACCUMULATOR_BLOCKS = Layout("settle", "tmin", "tmax", "tv", "abs_e", "jump", "jump_t", "sat", "prev")
+ACCUMULATOR_SCALARS = Layout("energy_sum", "energy_int", "count", "ctrl_count", "last_t")
+B, S = ACCUMULATOR_BLOCKS.index, ACCUMULATOR_SCALARS.index
+(SETTLE, TMIN, TMAX, TV, ABS_E, JUMP, JUMP_T, SAT, PREV) = B
+N_BLOCKS = ACCUMULATOR_BLOCKS.size
+(ENERGY_SUM, ENERGY_INT, COUNT, CTRL_COUNT, LAST_T) = S
+N_SCALARS = ACCUMULATOR_SCALARS.size
 
 
 def new_accumulator(n: int) -> np.ndarray:
@@ -45,7 +48,7 @@ def metrics_update(acc, t, e, tau, dt_next, threshold):
     first = acc[base + COUNT] == 0.0
     sq = 0.0
     for i in range(n):
-        if abs(e[i]) >= threshold:
+        if not abs(e[i]) < threshold:  # a NaN error is never settled
             acc[SETTLE * n + i] = np.nan
         elif math.isnan(acc[SETTLE * n + i]):
             acc[SETTLE * n + i] = t
@@ -141,7 +144,7 @@ def metrics_from_samples(t, e, tau, threshold: float = 1e-4) -> Metrics:
     return Metrics.from_accumulator(acc, n, threshold)
 
 
-@njit(cache=True)
+@kernel
 def _accumulate(acc, t, e, tau, threshold):
     for k in range(t.shape[0]):
         dt_next = t[k + 1] - t[k] if k + 1 < t.shape[0] else 0.0

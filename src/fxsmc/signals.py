@@ -14,13 +14,21 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
 from ._jit import kernel
+from ._kinds import SIGNAL_SERIES, SIGNAL_TABLE, SIGNAL_ZERO, TERM_EXP, TERM_SIN
+from ._layout import Layout
 
-NONE, SERIES, TABLE = 0, 1, 2
-EXP, SIN = 0, 1
+# packed layouts: a series is [SERIES_HEADER, offset (n), TERM x terms]; a table is
+# [TABLE_HEADER, values (samples x n x 3)]
+SERIES_HEADER = Layout("channels", "terms")
+TERM = Layout("channel", "shape", "amplitude", "rate", "phase")
+TABLE_HEADER = Layout("channels", "samples", "t0", "h")
+SH, TM, TH = SERIES_HEADER.index, TERM.index, TABLE_HEADER.index
+SERIES_HEADER_SIZE, TERM_SIZE, TABLE_HEADER_SIZE = SERIES_HEADER.size, TERM.size, TABLE_HEADER.size  # kernel constants
 
 
 @kernel
@@ -31,19 +39,19 @@ def signal_eval(kind, par, t, y, dy, ddy):
         y[i] = 0.0
         dy[i] = 0.0
         ddy[i] = 0.0
-    if kind == SERIES:
-        n_terms = int(par[1])
+    if kind == SIGNAL_SERIES:
+        n_terms = int(par[SH.terms])
         for i in range(n):
-            y[i] = par[2 + i]
-        base = 2 + n
+            y[i] = par[SERIES_HEADER_SIZE + i]
+        base = SERIES_HEADER_SIZE + n
         last_rate = math.nan
         last_exp = 0.0
         for j in range(n_terms):
-            o = base + 5 * j
-            ch = int(par[o])
-            amp = par[o + 2]
-            rate = par[o + 3]
-            if int(par[o + 1]) == EXP:
+            o = base + TERM_SIZE * j
+            ch = int(par[o + TM.channel])
+            amp = par[o + TM.amplitude]
+            rate = par[o + TM.rate]
+            if int(par[o + TM.shape]) == TERM_EXP:
                 if rate != last_rate:  # terms are packed sorted by rate: one exp per distinct rate
                     last_rate = rate
                     last_exp = math.exp(rate * t)
@@ -52,15 +60,15 @@ def signal_eval(kind, par, t, y, dy, ddy):
                 dy[ch] += rate * v
                 ddy[ch] += rate * rate * v
             else:
-                arg = rate * t + par[o + 4]
+                arg = rate * t + par[o + TM.phase]
                 sn = math.sin(arg)
                 y[ch] += amp * sn
                 dy[ch] += amp * rate * math.cos(arg)
                 ddy[ch] -= amp * rate * rate * sn
-    elif kind == TABLE:
-        count = int(par[1])
-        t0 = par[2]
-        h = par[3]
+    elif kind == SIGNAL_TABLE:
+        count = int(par[TH.samples])
+        t0 = par[TH.t0]
+        h = par[TH.h]
         x = (t - t0) / h
         if x <= 0.0:
             k, w = 0, 0.0
@@ -71,8 +79,8 @@ def signal_eval(kind, par, t, y, dy, ddy):
             w = x - k
         for i in range(n):
             for d in range(3):
-                a = par[4 + (k * n + i) * 3 + d]
-                b = par[4 + ((k + 1) * n + i) * 3 + d]
+                a = par[TABLE_HEADER_SIZE + (k * n + i) * 3 + d]
+                b = par[TABLE_HEADER_SIZE + ((k + 1) * n + i) * 3 + d]
                 v = a + w * (b - a)
                 if d == 0:
                     y[i] = v
@@ -80,6 +88,13 @@ def signal_eval(kind, par, t, y, dy, ddy):
                     dy[i] = v
                 else:
                     ddy[i] = v
+
+
+class SignalData(NamedTuple):
+    """A signal as the compiled loop takes it."""
+
+    kind: int
+    par: np.ndarray
 
 
 class Signal:
@@ -90,6 +105,9 @@ class Signal:
 
     def pack(self) -> np.ndarray:
         raise NotImplementedError
+
+    def compiled(self) -> SignalData:
+        return SignalData(int(self.kind), np.ascontiguousarray(self.pack(), dtype=float))
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """y(t), ẏ(t), ÿ(t)."""
@@ -119,7 +137,7 @@ class SeriesSignal(Signal):
 
     offset: tuple[float, ...]
     terms: tuple[Term, ...] = field(default_factory=tuple)
-    kind = SERIES
+    kind = SIGNAL_SERIES
 
     def __post_init__(self):
         for term in self.terms:
@@ -131,10 +149,12 @@ class SeriesSignal(Signal):
         return len(self.offset)
 
     def pack(self) -> np.ndarray:
-        rows = [[t.channel, EXP if t.shape == "exp" else SIN, t.amplitude, t.rate, t.phase] for t in self.terms]
-        rows.sort(key=lambda row: (row[1], row[3]))  # equal exponential rates adjacent (see signal_eval)
-        flat = np.array(rows, dtype=float).ravel() if rows else np.empty(0)
-        return np.concatenate([[self.n, len(self.terms)], np.asarray(self.offset, dtype=float), flat])
+        rows = [TERM.pack(channel=t.channel, shape=TERM_EXP if t.shape == "exp" else TERM_SIN, amplitude=t.amplitude,
+                          rate=t.rate, phase=t.phase) for t in self.terms]
+        rows.sort(key=lambda row: (row[TM.shape], row[TM.rate]))  # equal exponential rates adjacent (see signal_eval)
+        flat = np.concatenate(rows) if rows else np.empty(0)
+        return np.concatenate([SERIES_HEADER.pack(channels=self.n, terms=len(self.terms)),
+                               np.asarray(self.offset, dtype=float), flat])
 
 
 @dataclass(frozen=True, eq=False)
@@ -144,7 +164,7 @@ class TabulatedSignal(Signal):
     t0: float
     h: float
     values: np.ndarray
-    kind = TABLE
+    kind = SIGNAL_TABLE
 
     def __post_init__(self):
         v = np.asarray(self.values, dtype=float)
@@ -159,7 +179,8 @@ class TabulatedSignal(Signal):
         return self.values.shape[1]
 
     def pack(self) -> np.ndarray:
-        return np.concatenate([[self.n, self.values.shape[0], self.t0, self.h], self.values.ravel()])
+        return np.concatenate([TABLE_HEADER.pack(channels=self.n, samples=self.values.shape[0], t0=self.t0, h=self.h),
+                               self.values.ravel()])
 
     @classmethod
     def from_callable(cls, fn: Callable[[float], Sequence], t_final: float, h: float, t0: float = 0.0) -> "TabulatedSignal":
@@ -195,7 +216,7 @@ class ZeroSignal(Signal):
     """A signal that is 0 on every channel."""
 
     channels: int
-    kind = NONE
+    kind = SIGNAL_ZERO
 
     @property
     def n(self) -> int:  # type: ignore[override]

@@ -1,26 +1,41 @@
-"""The controller interface shared by FCFSMC and its baselines.
+"""The controller interface shared by FCFSMC, its baselines and a user's own law.
 
-A controller is an immutable set of gains plus the nominal model it compensates with. Its
-law runs as a compiled kernel (dispatched by ``kind``), so the same code computes the torque
-inside the compiled simulator and in :meth:`Controller.compute` / :meth:`Controller.realtime`
-for a real control loop.
+A controller is an immutable set of gains plus the nominal model it compensates with. Its law
+is a compiled kernel of the signature in :mod:`fxsmc.plugins`, called through a function
+pointer, so the same code computes the torque inside the compiled simulator and in
+:meth:`Controller.compute` / :meth:`Controller.realtime` for a real control loop.
+
+A law declares its packed data once: ``parameters`` (a :class:`~fxsmc._layout.Layout` of
+scalars) and ``gain_rows`` (a :class:`~fxsmc._layout.Rows` of per-joint gains). Its kernel reads
+``par[P.name]`` and ``gains[G.name, i]`` with ``P = parameters.index``, ``G = gain_rows.index``;
+``parameter_values()`` and ``gain_values()`` give the values by name, and the packing checks
+them against the declaration.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
-from .._validation import ParameterError, check_choice, check_ordered
+from .._layout import Layout, Rows
+from .._validation import ParameterError, check_choice, check_ordered, positive_diagonal
 from ..plants import Plant, TwoLinkArm
-from ._common import M0_NOMINAL, M0_SCALAR_MODE, workspace_shape
-
-FCFSMC_KIND, FIXED_TSMC_KIND, SFSMC_KIND, NFTSMC_KIND, PD_GRAVITY_KIND, OPEN_LOOP_KIND = 1, 2, 3, 4, 5, 6
+from ..plants._dispatch import evaluate_terms
+from ..plugins import IN, LAW_INPUT, LAW_OUTPUT, OUT, CompiledFunction, as_law, law_scratch_shape
 
 M0_OPTIONS = ("nominal", "scalar")
+
+
+class LawData(NamedTuple):
+    """A law as the compiled loop takes it."""
+
+    par: np.ndarray  # float64[:], the law's ``parameters`` layout
+    gains: np.ndarray  # float64[rows, n], the law's ``gain_rows``
+    state: np.ndarray  # float64[state_size] (at least one slot), reset at the start of a run
+    fn: CompiledFunction  # the kernel
 
 
 @dataclass(frozen=True)
@@ -38,11 +53,21 @@ class ControlOutput:
 
 
 class Controller(ABC):
-    """Base of every control law. Subclasses are frozen dataclasses validated when built."""
+    """Base of every control law. Subclasses are frozen dataclasses validated when built.
 
-    kind: ClassVar[int]
+    A subclass sets ``name`` (its scenario/CLI name), ``kernel`` (a compiled law, see
+    :mod:`fxsmc.plugins`), ``parameters`` and ``gain_rows``, and implements
+    ``parameter_values`` / ``gain_values``. A law with memory sets ``state_size``.
+    """
+
     #: the short name used in scenario files and the CLI
     name: ClassVar[str]
+    #: the compiled law (a Numba dispatcher of the signature ``fxsmc.plugins.LAW_SIGNATURE``)
+    kernel: ClassVar[Any]
+    parameters: ClassVar[Layout] = Layout()
+    gain_rows: ClassVar[Rows] = Rows()
+    #: slots of persistent state the law keeps across control instants
+    state_size: ClassVar[int] = 0
     model: Plant
 
     @property
@@ -54,23 +79,31 @@ class Controller(ABC):
     def is_continuous(self) -> bool:
         """Whether τ is a continuous function of the state (required by the adaptive integrator)."""
 
-    @abstractmethod
-    def _pack_law(self) -> list[float]:
-        """The law's own parameters, after the common header."""
+    def parameter_values(self) -> dict[str, float]:
+        """The law's scalar parameters by name (the keys of ``parameters``)."""
+        return {}
 
-    def pack(self) -> np.ndarray:
-        """All parameters as one float vector for the compiled kernel."""
-        return np.asarray(self._m0_header() + list(self._pack_law()), dtype=float)
+    def gain_values(self) -> dict[str, np.ndarray]:
+        """The law's per-joint gains by name (the rows of ``gain_rows``), each of length n."""
+        return {}
 
-    def _m0_header(self) -> list[float]:
-        """[M0 mode, scalar M0 of eq. (41)]. Laws with an ``M0`` option and bounds m1, m2 read
-        them; the others (PD + gravity, open loop) always use the nominal model."""
-        if getattr(self, "M0", "nominal") == "scalar":
-            return [M0_SCALAR_MODE, 2.0 / (self.m1 + self.m2)]
-        return [M0_NOMINAL, 0.0]
+    def initial_state(self) -> np.ndarray:
+        """The law's state at the start of a run (zeros by default)."""
+        return np.zeros(self.state_size)
+
+    def pack(self) -> tuple[np.ndarray, np.ndarray]:
+        """(par, gains): the parameters and gains packed by their declarations."""
+        return self.parameters.pack(self.parameter_values()), self.gain_rows.pack(self.gain_values(), n=self.n)
+
+    def compiled(self) -> LawData:
+        """The law as the compiled loop takes it (a fresh state)."""
+        par, gains = self.pack()
+        state = np.zeros(max(self.state_size, 1))
+        state[: self.state_size] = self.initial_state()
+        return LawData(par, gains, state, as_law(type(self).kernel))
 
     def compute(self, t: float, q, dq, q_d, dq_d, ddq_d) -> ControlOutput:
-        """Evaluate the law once (allocates; see :meth:`realtime` for a loop)."""
+        """Evaluate the law once from a fresh state (allocates; see :meth:`realtime` for a loop)."""
         rt = self.realtime()
         tau = rt(t, q, dq, q_d, dq_d, ddq_d)
         return ControlOutput(tau.copy(), rt.parts.copy(), rt.s.copy())
@@ -80,38 +113,50 @@ class Controller(ABC):
         return RealtimeController(self)
 
     def _gain(self, name: str, eq: str) -> np.ndarray:
-        from .._validation import positive_diagonal
-
         return positive_diagonal(name, getattr(self, name), self.n, eq)
+
+    def _m0_scalar(self) -> float:
+        """The scalar of eq. (41) for the "scalar" M0 reading, 0 for the nominal M0(q)."""
+        return 2.0 / (self.m1 + self.m2) if getattr(self, "M0", "nominal") == "scalar" else 0.0
+
+
+class LawFailed(RuntimeError):
+    """The law could not compute a torque (e.g. a singular nominal inertia matrix)."""
 
 
 class RealtimeController:
     """Evaluates a controller's compiled law without allocating: ``tau = rt(t, q, dq, qd, dqd, ddqd)``.
 
-    The returned array and ``parts``/``s`` are overwritten by the next call.
+    The returned array and ``parts``/``s`` are overwritten by the next call. A law with state
+    keeps it between calls; :meth:`reset` starts it again.
     """
 
     def __init__(self, controller: Controller):
-        from ._dispatch import controller_torque
+        self.controller = controller
+        self.n = n = controller.n
+        self._model = controller.model.compiled()
+        self._law = controller.compiled()
+        self._work = np.zeros(max(controller.model.workspace_size(), 1))
+        self._x = np.zeros((LAW_INPUT.size, n))
+        self._M0 = np.zeros((n, n))
+        self._out = np.zeros((LAW_OUTPUT.size, n))
+        self._W = np.zeros(law_scratch_shape(n))
+        self._kernel = type(controller).kernel
+        self.tau = self._out[OUT.tau]
+        self.parts = self._out[OUT.part0 : OUT.part2 + 1]
+        self.s = self._out[OUT.s]
 
-        self._fn = controller_torque
-        self.kind = controller.kind
-        self.par = controller.pack()
-        self.model_kind = controller.model.kind
-        self.model_par = controller.model.params()
-        n = controller.n
-        self.n = n
-        self.tau = np.zeros(n)
-        self.parts = np.zeros((3, n))
-        self.s = np.zeros(n)
-        self._W = np.zeros(workspace_shape(n))
-        self._buf = np.zeros((5, n))
+    def reset(self) -> None:
+        self._law.state[:] = 0.0
+        self._law.state[: self.controller.state_size] = self.controller.initial_state()
 
     def __call__(self, t, q, dq, q_d, dq_d, ddq_d) -> np.ndarray:
-        b = self._buf
-        b[0], b[1], b[2], b[3], b[4] = q, dq, q_d, dq_d, ddq_d
-        self._fn(self.kind, self.par, self.model_kind, self.model_par, float(t), b[0], b[1], b[2], b[3], b[4],
-                 self.tau, self.parts, self.s, self._W)
+        x = self._x
+        x[IN.q], x[IN.dq], x[IN.q_d], x[IN.dq_d], x[IN.ddq_d] = q, dq, q_d, dq_d, ddq_d
+        evaluate_terms(self._model, x[IN.q], x[IN.dq], self._M0, x[IN.cq0], x[IN.g0], self._work)
+        law = self._law
+        if self._kernel(law.par, law.gains, law.state, float(t), x, self._M0, self._out, self._W) != 0:
+            raise LawFailed(f"{self.controller.name}: the law could not be evaluated at t = {float(t):g} s")
         return self.tau
 
 
@@ -122,11 +167,11 @@ def check_bounds(m1: float, m2: float) -> float:
 
 
 def check_M0(value: str) -> str:
-    return check_choice("M0", value, M0_OPTIONS, "eq. 41, NOTES.md item 7")
+    return check_choice("M0", value, M0_OPTIONS, "eq. 41, docs/paper-notes.md item 7")
 
 
 def default_model() -> TwoLinkArm:
     return TwoLinkArm.paper_nominal()
 
 
-__all__ = ["Controller", "ControlOutput", "RealtimeController", "ParameterError"]
+__all__ = ["Controller", "ControlOutput", "RealtimeController", "LawData", "LawFailed", "ParameterError"]

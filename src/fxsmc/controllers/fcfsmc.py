@@ -16,36 +16,41 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-
 from .._jit import kernel
-
+from .._kinds import STATUS_OK
+from .._layout import Layout, Rows
 from .._validation import check_greater, check_half_open, check_nonnegative, check_open_interval
 from ..functions import _f_p_l, _fixed_tsm, _fixed_tsm_slope, _h_q, _s_p_l, _sig, _sp_coefficients
+from ..paper import S0, TABLE1
 from ..plants import Plant
-from ._common import HEADER, matvec_add, nominal_terms, norm, norm_sum
-from .base import FCFSMC_KIND, Controller, check_bounds, check_M0, default_model
+from ..plugins import IN, OUT
+from ._common import apply_m0_reading, matvec_add, norm, norm_sum
+from .base import Controller, check_bounds, check_M0, default_model
 
 FCFSM_SURFACE, FIXED_TSM_SURFACE = 1.0, 2.0
 
-# packed layout after the common header
-(SURF, P, Q, DELTA, R, K, B0, B1, B2, GAMMA, S0, L1, L2, L3, GAINS) = range(HEADER, HEADER + 15)
+PARAMETERS = Layout("surface", "p", "q", "delta", "r", "k", "b0", "b1", "b2", "gamma", "s0", "l1", "l2", "l3", "M0_scalar")
+GAINS = Rows("K0", "K1", "K2")
+P = PARAMETERS.index
+G = GAINS.index
 
 
 @kernel
-def fixed_time_smc_torque(par, model_kind, model_par, t, q, dq, qd, dqd, ddqd, tau, parts, s, W):
+def fixed_time_smc_law(par, gains, state, t, x, M0, out, W):
     """Eqs. (30)-(35) and (67) on the FCFSM surface (25), or eq. (70) on the Fixed TSM surface (27)."""
-    n = q.shape[0]
-    nominal_terms(par, model_kind, model_par, q, dq, W)
-    M0, cq0, g0 = W[0:n], W[n], W[n + 1]
-    v = W[n + 2]
-    p, qq, delta, r = par[P], par[Q], par[DELTA], par[R]
-    l1, l2, l3 = par[L1], par[L2], par[L3]
-    fcfsm = par[SURF] == FCFSM_SURFACE
-    tau0, tau1, tau2 = parts[0], parts[1], parts[2]
+    n = x.shape[1]
+    apply_m0_reading(M0, par[P.M0_scalar])
+    q, dq = x[IN.q], x[IN.dq]
+    v = W[0]
+    p, qq, delta, r = par[P.p], par[P.q], par[P.delta], par[P.r]
+    l1, l2, l3 = par[P.l1], par[P.l2], par[P.l3]
+    fcfsm = par[P.surface] == FCFSM_SURFACE
+    s, tau = out[OUT.s], out[OUT.tau]
+    tau0, tau1, tau2 = out[OUT.part0], out[OUT.part1], out[OUT.part2]
     for i in range(n):
-        e = q[i] - qd[i]
-        de = dq[i] - dqd[i]
-        k0, k1, k2 = par[GAINS + i], par[GAINS + n + i], par[GAINS + 2 * n + i]
+        e = q[i] - x[IN.q_d, i]
+        de = dq[i] - x[IN.dq_d, i]
+        k0, k1, k2 = gains[G.K0, i], gains[G.K1, i], gains[G.K2, i]
         if fcfsm:
             sp = _s_p_l(e, p, delta, l1, l2, l3)
             fp = _f_p_l(e, p, delta, l1, l2, l3)
@@ -54,40 +59,58 @@ def fixed_time_smc_torque(par, model_kind, model_par, t, q, dq, qd, dqd, ddqd, t
             fp = _fixed_tsm_slope(e, p, delta)
         s[i] = de + k1 * sp + k2 * _sig(e, qq)  # eq. (25) / (27)
         v[i] = (k1 * fp + k2 * _h_q(e, qq)) * de
-        tau0[i] = cq0[i] + g0[i]
+        tau0[i] = x[IN.cq0, i] + x[IN.g0, i]
         tau1[i] = -k0 * _sig(s[i], r)
-    matvec_add(M0, ddqd, tau0, 1.0)  # eq. (31)
+    matvec_add(M0, x[IN.ddq_d], tau0, 1.0)  # eq. (31)
     matvec_add(M0, v, tau1, -1.0)  # eq. (32)
-    gamma = par[GAMMA]
+    gamma = par[P.gamma]
     dq_norm = norm(dq)
-    u = (par[K] + par[B0] + par[B1] * norm(q) + par[B2] * dq_norm * dq_norm + gamma * norm_sum(tau0, tau1)) / (1.0 - gamma)
-    denom = norm(s) + par[S0]  # eq. (67); s0 = 0 is the unsmoothed eq. (33)
+    u = (par[P.k] + par[P.b0] + par[P.b1] * norm(q) + par[P.b2] * dq_norm * dq_norm
+         + gamma * norm_sum(tau0, tau1)) / (1.0 - gamma)  # eq. (34)
+    denom = norm(s) + par[P.s0]  # eq. (67); s0 = 0 is the unsmoothed eq. (33)
     for i in range(n):
         tau2[i] = -s[i] / denom * u if denom > 0.0 else 0.0
         tau[i] = tau0[i] + tau1[i] + tau2[i]
+    return STATUS_OK
 
 
 @dataclass(frozen=True)
 class FixedTimeSMC(Controller):
     """The gains shared by FCFSMC (30)-(35) and Fixed TSMC (70): Table 1's defaults, s0 of
-    Remark 11, and the M0 reading (NOTES.md item 7). Not used directly: its two laws differ in
-    the surface function and its boundary (``delta`` / ``delta1``)."""
+    Remark 11, and the M0 reading (docs/paper-notes.md, item 7). Not used directly: its two laws
+    differ in the surface function and its boundary (``delta`` / ``delta1``).
 
-    p: float = 0.5
-    q: float = 1.5
-    r: float = 1.2
-    k: float = 1.0
-    K0: float | tuple = 2.0
-    K1: float | tuple = 2.0
-    K2: float | tuple = 2.0
-    b0: float = 12.0
-    b1: float = 2.2
-    b2: float = 2.8
-    m1: float = 0.09
-    m2: float = 0.2
-    s0: float = 5e-3
+    Parameters
+    ----------
+    p, q, r : exponents of the surface (25) and the reaching term (32): 0 < p < 1, q > 1, r > 1.
+    k : the margin k > 0 of u (eq. 34).
+    K0, K1, K2 : positive gains (scalars times I, or diagonals): reaching (32), surface (25).
+    b0, b1, b2 : bounds of the lumped uncertainty (eqs. 37-40), >= 0.
+    m1, m2 : bounds of the eigenvalues of M^-1(q), 0 < m1 < m2 (eq. 36); γ of eq. (35) follows.
+    s0 : boundary layer of eq. (67), >= 0 (0: the unsmoothed eq. 33).
+    M0 : "nominal" (M0(q) of the nominal model) or "scalar" (eq. 41).
+    model : the nominal model whose M0, C0, G0 the law compensates with (eq. 11).
+    """
+
+    p: float = TABLE1["p"]
+    q: float = TABLE1["q"]
+    r: float = TABLE1["r"]
+    k: float = TABLE1["k"]
+    K0: float | tuple = TABLE1["K0"]
+    K1: float | tuple = TABLE1["K1"]
+    K2: float | tuple = TABLE1["K2"]
+    b0: float = TABLE1["b0"]
+    b1: float = TABLE1["b1"]
+    b2: float = TABLE1["b2"]
+    m1: float = TABLE1["m1"]
+    m2: float = TABLE1["m2"]
+    s0: float = S0
     M0: str = "nominal"
     model: Plant = field(default_factory=default_model)
+
+    kernel = fixed_time_smc_law
+    parameters = PARAMETERS
+    gain_rows = GAINS
 
     def _validate(self, eq_p: str) -> None:
         check_open_interval("p", self.p, 0.0, 1.0, eq_p)
@@ -112,9 +135,13 @@ class FixedTimeSMC(Controller):
         # with s0 > 0, τ is continuous in the state (for Fixed TSMC even though its slope jumps at δ1)
         return self.s0 > 0
 
-    def _pack(self, surface: float, delta: float, b1: float, l_coefficients, eq: str) -> list[float]:
-        return [surface, self.p, self.q, delta, self.r, self.k, self.b0, b1, self.b2, self.gamma, self.s0,
-                *l_coefficients, *self._gain("K0", eq), *self._gain("K1", eq), *self._gain("K2", eq)]
+    def _values(self, surface: float, delta: float, b1: float, l_coefficients) -> dict[str, float]:
+        l1, l2, l3 = l_coefficients
+        return dict(surface=surface, p=self.p, q=self.q, delta=delta, r=self.r, k=self.k, b0=self.b0, b1=b1,
+                    b2=self.b2, gamma=self.gamma, s0=self.s0, l1=l1, l2=l2, l3=l3, M0_scalar=self._m0_scalar())
+
+    def gain_values(self) -> dict:
+        return {name: self._gain(name, "eq. 32" if name == "K0" else "eq. 25") for name in GAINS.names}
 
 
 @dataclass(frozen=True)
@@ -124,22 +151,26 @@ class FCFSMC(FixedTimeSMC):
     Defaults are Table 1 and s0 = 5e-3 of Remark 11. ``s0 = 0`` gives the unsmoothed eq. (33),
     safe at s = 0 (τ2 = 0 there). Gains K0, K1, K2 are scalars (times I) or diagonals.
 
-    ``M0`` chooses the inertia used in τ0 and τ1 (NOTES.md item 7): ``"nominal"`` builds
-    M0(q) from the nominal model, ``"scalar"`` uses eq. (41), M0 = 2/(m1 + m2) I.
+    ``M0`` chooses the inertia used in τ0 and τ1 (docs/paper-notes.md, item 7): ``"nominal"``
+    builds M0(q) from the nominal model, ``"scalar"`` uses eq. (41), M0 = 2/(m1 + m2) I.
     C0 and G0 come from ``model`` either way.
+
+    Parameters
+    ----------
+    delta : boundary of the cubic zone of s^p, 0 < delta <= 1 (eq. 15); the other parameters are
+        those of :class:`FixedTimeSMC`.
     """
 
-    delta: float = 0.01
+    delta: float = TABLE1["delta"]
 
-    kind = FCFSMC_KIND
     name = "fcfsmc"
 
     def __post_init__(self):
         self._validate("eq. 15")
         check_half_open("delta", self.delta, 0.0, 1.0, "eq. 15")
 
-    def _pack_law(self) -> list[float]:
-        return self._pack(FCFSM_SURFACE, self.delta, self.b1, _sp_coefficients(self.p, self.delta), "eq. 32")
+    def parameter_values(self) -> dict[str, float]:
+        return self._values(FCFSM_SURFACE, self.delta, self.b1, _sp_coefficients(self.p, self.delta))
 
 
-__all__ = ["FCFSMC", "FixedTimeSMC", "fixed_time_smc_torque"]
+__all__ = ["FCFSMC", "FixedTimeSMC", "fixed_time_smc_law"]

@@ -1,8 +1,8 @@
 r"""Fixed TSMC of Su et al., eq. (70), on the Fixed TSM surface (27).
 
 Same structure as FCFSMC (it shares the compiled kernel and the gains) with s1^p of eq. (26)
-in place of s^p, its slope δ1^(p-1) / p|x|^(p-1) in F^p (NOTES.md item 12), and no b1‖q‖ term
-in u as printed. The slope of s1^p jumps by 1/p at |e| = δ1 (NOTES.md item 5), which is what
+in place of s^p, its slope δ1^(p-1) / p|x|^(p-1) in F^p (docs/paper-notes.md, item 12), and no
+b1‖q‖ term in u as printed. The slope of s1^p jumps by 1/p at |e| = δ1 (item 5), which is what
 makes this law's torque jump when an error crosses δ1.
 """
 
@@ -11,28 +11,34 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .._validation import check_half_open
-from .base import FIXED_TSMC_KIND
+from ..paper import TABLE1
 from .fcfsmc import FIXED_TSM_SURFACE, FixedTimeSMC
 
 
 @dataclass(frozen=True)
 class FixedTSMC(FixedTimeSMC):
     """Fixed TSMC, eq. (70). Defaults: Table 1, δ1 = 0.01, s0 = 5e-3 (the boundary layer is
-    printed in eq. 70). ``include_b1=True`` adds the b1‖q‖ term of eq. (34) that eq. (70) lacks."""
+    printed in eq. 70).
 
-    delta1: float = 0.01
+    Parameters
+    ----------
+    delta1 : linear-zone boundary of s1^p, 0 < delta1 <= 1 (eq. 26).
+    include_b1 : add the b1‖q‖ term of eq. (34) that eq. (70) lacks.
+    The other parameters are those of :class:`~fxsmc.controllers.fcfsmc.FixedTimeSMC`.
+    """
+
+    delta1: float = TABLE1["delta"]
     include_b1: bool = False
 
-    kind = FIXED_TSMC_KIND
     name = "fixed-tsmc"
 
     def __post_init__(self):
         self._validate("eq. 26")
         check_half_open("delta1", self.delta1, 0.0, 1.0, "eq. 26")
 
-    def _pack_law(self) -> list[float]:
+    def parameter_values(self) -> dict[str, float]:
         b1 = self.b1 if self.include_b1 else 0.0
-        return self._pack(FIXED_TSM_SURFACE, self.delta1, b1, (0.0, 0.0, 0.0), "eq. 70")
+        return self._values(FIXED_TSM_SURFACE, self.delta1, b1, (0.0, 0.0, 0.0))
 
 
 __all__ = ["FixedTSMC"]

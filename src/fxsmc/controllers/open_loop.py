@@ -9,34 +9,49 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._jit import kernel
+from .._kinds import STATUS_OK
+from .._layout import Rows
 from .._validation import ParameterError
 from ..plants import Plant
-from ._common import HEADER
-from .base import OPEN_LOOP_KIND, Controller, default_model
+from ..plugins import OUT
+from .base import Controller, default_model
+
+GAINS = Rows("torque")
+G = GAINS.index
 
 
 @kernel
-def open_loop_torque(par, t, tau, parts, s):
-    for i in range(tau.shape[0]):
-        tau[i] = par[HEADER + i]
-        parts[0, i] = tau[i]
-        parts[1, i] = 0.0
-        parts[2, i] = 0.0
-        s[i] = 0.0
+def open_loop_law(par, gains, state, t, x, M0, out, W):
+    for i in range(x.shape[1]):
+        out[OUT.tau, i] = gains[G.torque, i]
+        out[OUT.part0, i] = gains[G.torque, i]
+        out[OUT.part1, i] = 0.0
+        out[OUT.part2, i] = 0.0
+        out[OUT.s, i] = 0.0
+    return STATUS_OK
 
 
 @dataclass(frozen=True)
 class OpenLoop(Controller):
-    """τ = ``torque`` (constant, per joint)."""
+    """τ = ``torque`` (constant, per joint).
+
+    Parameters
+    ----------
+    torque : the torque (N m), a scalar for every joint or one per joint.
+    model : unused by the law; gives the number of joints.
+    """
 
     torque: float | tuple = 0.0
     model: Plant = field(default_factory=default_model)
 
-    kind = OPEN_LOOP_KIND
     name = "open-loop"
+    kernel = open_loop_law
+    gain_rows = GAINS
 
     def __post_init__(self):
-        arr = np.broadcast_to(np.asarray(self.torque, dtype=float), (self.n,))
+        arr = np.asarray(self.torque, dtype=float)
+        if arr.ndim > 1 or (arr.ndim == 1 and arr.size != self.n):
+            raise ParameterError(f"torque must be a scalar or have {self.n} entries, one per joint, got {self.torque!r}")
         if not np.all(np.isfinite(arr)):
             raise ParameterError(f"torque must be finite, got {self.torque!r}")
 
@@ -44,5 +59,8 @@ class OpenLoop(Controller):
     def is_continuous(self) -> bool:
         return True
 
-    def _pack_law(self) -> list[float]:
-        return list(np.broadcast_to(np.asarray(self.torque, dtype=float), (self.n,)))
+    def gain_values(self) -> dict:
+        return {"torque": np.broadcast_to(np.asarray(self.torque, dtype=float), (self.n,)).copy()}
+
+
+__all__ = ["OpenLoop"]

@@ -1,66 +1,80 @@
 r"""PD + gravity compensation, the comparator of Section 5, eq. (75).
 
 As printed, τ = k_d ė + k_p e + G0(q) with e = q - q_d is positive feedback. The default
-``sign="stabilising"`` is τ = -k_p e - k_d ė + G0(q) (NOTES.md item 3); ``sign="printed"``
-is the text as printed and diverges.
+``sign="stabilising"`` is τ = -k_p e - k_d ė + G0(q) (docs/paper-notes.md, item 3);
+``sign="printed"`` is the text as printed and diverges.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-
 from .._jit import kernel
-
+from .._kinds import STATUS_OK
+from .._layout import Layout, Rows
 from .._validation import check_choice
-from ._common import HEADER, nominal_terms
-from .base import PD_GRAVITY_KIND, Controller, default_model
+from ..paper import EXPERIMENT
 from ..plants import Plant
+from ..plugins import IN, OUT
+from .base import Controller, default_model
 
-(SIGN, GAINS) = range(HEADER, HEADER + 2)
+PARAMETERS = Layout("sign")
+GAINS = Rows("kp", "kd")
+P = PARAMETERS.index
+G = GAINS.index
 
 
 @kernel
-def pd_gravity_torque(par, model_kind, model_par, t, q, dq, qd, dqd, ddqd, tau, parts, s, W):
+def pd_gravity_law(par, gains, state, t, x, M0, out, W):
     """Eq. (75) in its stabilising sign (or as printed)."""
-    n = q.shape[0]
-    nominal_terms(par, model_kind, model_par, q, dq, W)
-    g0 = W[n + 1]
-    sign = par[SIGN]
+    n = x.shape[1]
+    sign = par[P.sign]
     for i in range(n):
-        e = q[i] - qd[i]
-        de = dq[i] - dqd[i]
-        parts[0, i] = g0[i]
-        parts[1, i] = sign * (par[GAINS + i] * e + par[GAINS + n + i] * de)
-        parts[2, i] = 0.0
-        s[i] = 0.0
-        tau[i] = parts[0, i] + parts[1, i]
+        e = x[IN.q, i] - x[IN.q_d, i]
+        de = x[IN.dq, i] - x[IN.dq_d, i]
+        out[OUT.part0, i] = x[IN.g0, i]
+        out[OUT.part1, i] = sign * (gains[G.kp, i] * e + gains[G.kd, i] * de)
+        out[OUT.part2, i] = 0.0
+        out[OUT.s, i] = 0.0
+        out[OUT.tau, i] = out[OUT.part0, i] + out[OUT.part1, i]
+    return STATUS_OK
 
 
 @dataclass(frozen=True)
 class PDGravity(Controller):
-    """PD + gravity, eq. (75). Defaults: Section 5, k_p = diag(200, 200), k_d = diag(100, 80)."""
+    """PD + gravity, eq. (75). Defaults: Section 5, k_p = diag(200, 200), k_d = diag(100, 80).
 
-    kp: float | tuple = (200.0, 200.0)
-    kd: float | tuple = (100.0, 80.0)
+    Parameters
+    ----------
+    kp, kd : positive proportional and derivative gains (scalars or diagonals).
+    sign : "stabilising" (default) or "printed" (see above).
+    model : the nominal model whose G0(q) is compensated.
+    """
+
+    kp: float | tuple = EXPERIMENT["pd_kp"]
+    kd: float | tuple = EXPERIMENT["pd_kd"]
     sign: str = "stabilising"
     model: Plant = field(default_factory=default_model)
 
-    kind = PD_GRAVITY_KIND
     name = "pd-gravity"
+    kernel = pd_gravity_law
+    parameters = PARAMETERS
+    gain_rows = GAINS
 
     def __post_init__(self):
         self._gain("kp", "eq. 75")
         self._gain("kd", "eq. 75")
-        check_choice("sign", self.sign, ("stabilising", "printed"), "eq. 75, NOTES.md item 3")
+        check_choice("sign", self.sign, ("stabilising", "printed"), "eq. 75, docs/paper-notes.md item 3")
 
     @property
     def is_continuous(self) -> bool:
         return True
 
-    def _pack_law(self) -> list[float]:
-        sign = -1.0 if self.sign == "stabilising" else 1.0
-        return [sign, *self._gain("kp", "eq. 75"), *self._gain("kd", "eq. 75")]
+    def parameter_values(self) -> dict[str, float]:
+        return dict(sign=-1.0 if self.sign == "stabilising" else 1.0)
+
+    def gain_values(self) -> dict:
+        return {name: self._gain(name, "eq. 75") for name in GAINS.names}
 
 
 __all__ = ["PDGravity"]

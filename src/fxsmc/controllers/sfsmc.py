@@ -7,7 +7,7 @@ r"""SFSMC of Zhang et al., eq. (71), on the SFSM surface (29) with the corrected
     \qquad \tau = -\eta + \tau_0 + \tau_1,
 
 with B = diag(s2'(e_i)), D^(β-1) = diag(|e_i|^(β-1)) and the surface
-s2 = ė + K1 s2(e) + K2 sig^β(e) (β in the role of q of eq. 29, NOTES.md item 10).
+s2 = ė + K1 s2(e) + K2 sig^β(e) (β in the role of q of eq. 29, docs/paper-notes.md, item 10).
 """
 
 from __future__ import annotations
@@ -15,55 +15,64 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 
-from .._jit import kernel
+import math
 
+from .._jit import kernel
+from .._kinds import STATUS_OK
+from .._layout import Layout, Rows
 from .._validation import check_choice, check_greater, check_nonnegative, check_open_interval
 from ..functions import _abs_pow, _sfsm, _sfsm_slope, _sgn, _sig
+from ..paper import S0, SFSMC_SECTION4, TABLE1
 from ..plants import Plant
-from ._common import HEADER, matvec_add, nominal_terms, norm
-from .base import SFSMC_KIND, Controller, check_bounds, check_M0, default_model
+from ..plugins import IN, OUT
+from ._common import apply_m0_reading, matvec_add, norm
+from .base import Controller, check_bounds, check_M0, default_model
 
 SWITCH_SIGN, SWITCH_BOUNDARY_LAYER = 0.0, 1.0
 SLOPE_PRINTED, SLOPE_EXACT = 0.0, 1.0
 
-(DELTA2, BETA, V1, V2, B0, B1, GAMMA, SWITCH, S0, SLOPE, GAINS) = range(HEADER, HEADER + 11)
+PARAMETERS = Layout("delta2", "beta", "v1", "v2", "b0", "b1", "gamma", "switching", "s0", "eta_slope", "M0_scalar")
+GAINS = Rows("K1", "K2", "K3", "K4")
+P = PARAMETERS.index
+G = GAINS.index
 
 
 @kernel
-def sfsmc_torque(par, model_kind, model_par, t, q, dq, qd, dqd, ddqd, tau, parts, s, W):
+def sfsmc_law(par, gains, state, t, x, M0, out, W):
     """Eq. (71)."""
-    n = q.shape[0]
-    nominal_terms(par, model_kind, model_par, q, dq, W)
-    M0, cq0, g0 = W[0:n], W[n], W[n + 1]
-    w = W[n + 2]
-    d2, beta, v1, v2 = par[DELTA2], par[BETA], par[V1], par[V2]
-    slope_factor = beta if par[SLOPE] == SLOPE_EXACT else 1.0
-    minus_eta, tau0, tau1 = parts[0], parts[1], parts[2]
+    n = x.shape[1]
+    apply_m0_reading(M0, par[P.M0_scalar])
+    w = W[0]
+    d2, beta, v1, v2 = par[P.delta2], par[P.beta], par[P.v1], par[P.v2]
+    slope_factor = beta if par[P.eta_slope] == SLOPE_EXACT else 1.0
+    s, tau = out[OUT.s], out[OUT.tau]
+    minus_eta, tau0, tau1 = out[OUT.part0], out[OUT.part1], out[OUT.part2]
     for i in range(n):
-        e = q[i] - qd[i]
-        de = dq[i] - dqd[i]
-        k1, k2, k3, k4 = par[GAINS + i], par[GAINS + n + i], par[GAINS + 2 * n + i], par[GAINS + 3 * n + i]
+        e = x[IN.q, i] - x[IN.q_d, i]
+        de = x[IN.dq, i] - x[IN.dq_d, i]
+        k1, k2, k3, k4 = gains[G.K1, i], gains[G.K2, i], gains[G.K3, i], gains[G.K4, i]
         s[i] = de + k1 * _sfsm(e, d2) + k2 * _sig(e, beta)  # eq. (29)
         w[i] = (k1 * _sfsm_slope(e, d2) + k2 * slope_factor * _abs_pow(e, beta - 1.0)) * de
-        minus_eta[i] = cq0[i] + g0[i]
+        minus_eta[i] = x[IN.cq0, i] + x[IN.g0, i]
         tau0[i] = -k3 * _sig(s[i], v1) - k4 * _sig(s[i], v2)
     matvec_add(M0, w, minus_eta, -1.0)
-    matvec_add(M0, ddqd, minus_eta, 1.0)
-    gamma = par[GAMMA]
+    matvec_add(M0, x[IN.ddq_d], minus_eta, 1.0)
+    gamma = par[P.gamma]
     acc = 0.0
     for i in range(n):
         acc += (tau0[i] + minus_eta[i]) ** 2
-    dq_norm = norm(dq)
-    u = (par[B0] + par[B1] * dq_norm * dq_norm + gamma * acc**0.5) / (1.0 - gamma)
-    if par[SWITCH] == SWITCH_SIGN:
+    dq_norm = norm(x[IN.dq])
+    u = (par[P.b0] + par[P.b1] * dq_norm * dq_norm + gamma * acc**0.5) / (1.0 - gamma)
+    if par[P.switching] == SWITCH_SIGN:
         for i in range(n):
             tau1[i] = -_sgn(s[i]) * u
     else:  # Remark 12: boundary layer as in eq. (67)
-        denom = norm(s) + par[S0]
+        denom = norm(s) + par[P.s0]
         for i in range(n):
             tau1[i] = -s[i] / denom * u if denom > 0.0 else 0.0
     for i in range(n):
         tau[i] = minus_eta[i] + tau0[i] + tau1[i]
+    return STATUS_OK
 
 
 @dataclass(frozen=True)
@@ -73,33 +82,46 @@ class SFSMC(Controller):
 
     ``switching="sign"`` is eq. (71) as printed; ``"boundary-layer"`` replaces sgn(s2) by
     s2/(‖s2‖ + s0) as in the experiment (Remark 12). ``eta_slope="printed"`` uses
-    D^(β-1)(e) as printed; ``"exact"`` uses the true slope β|e|^(β-1) of sig^β (NOTES.md item 10).
+    D^(β-1)(e) as printed; ``"exact"`` uses the true slope β|e|^(β-1) of sig^β (docs/paper-notes.md, item 10).
+
+    Parameters
+    ----------
+    delta2 : boundary of the SFSM function, 0 < delta2 < e^-1 (eq. 28).
+    beta : exponent of the surface (29), beta > 1 (the role of q).
+    v1, v2 : reaching exponents, v1 > 1, 0 < v2 < 1 (eq. 71).
+    K1, K2 : surface gains (29); K3, K4 : reaching gains (71); positive scalars or diagonals.
+    b0, b1 : uncertainty bounds (eq. 71), >= 0.
+    m1, m2 : eigenvalue bounds of M^-1(q), 0 < m1 < m2 (eq. 36).
+    switching : "sign" (eq. 71) or "boundary-layer" (Remark 12); s0 : its boundary layer, >= 0.
+    eta_slope : "printed" or "exact" (see above).
+    M0 : "nominal" or "scalar" (eq. 41).
+    model : the nominal model (eq. 11).
     """
 
-    delta2: float = 0.3
-    beta: float = 1.9
-    v1: float = 2.5
-    v2: float = 0.5
-    K1: float | tuple = 2.0
-    K2: float | tuple = 2.0
-    K3: float | tuple = 5.0
-    K4: float | tuple = 5.0
-    b0: float = 12.0
-    b1: float = 2.2
-    m1: float = 0.09
-    m2: float = 0.2
+    delta2: float = SFSMC_SECTION4["delta2"]
+    beta: float = SFSMC_SECTION4["beta"]
+    v1: float = SFSMC_SECTION4["v1"]
+    v2: float = SFSMC_SECTION4["v2"]
+    K1: float | tuple = TABLE1["K1"]
+    K2: float | tuple = TABLE1["K2"]
+    K3: float | tuple = SFSMC_SECTION4["K3"]
+    K4: float | tuple = SFSMC_SECTION4["K4"]
+    b0: float = TABLE1["b0"]
+    b1: float = TABLE1["b1"]
+    m1: float = TABLE1["m1"]
+    m2: float = TABLE1["m2"]
     switching: str = "sign"
-    s0: float = 5e-3
+    s0: float = S0
     eta_slope: str = "printed"
     M0: str = "nominal"
     model: Plant = field(default_factory=default_model)
 
-    kind = SFSMC_KIND
     name = "sfsmc"
+    kernel = sfsmc_law
+    parameters = PARAMETERS
+    gain_rows = GAINS
 
     def __post_init__(self):
-        import math
-
         check_open_interval("delta2", self.delta2, 0.0, math.exp(-1.0), "eq. 28")
         check_greater("beta", self.beta, 1.0, "eq. 71")
         check_greater("v1", self.v1, 1.0, "eq. 71")
@@ -110,7 +132,7 @@ class SFSMC(Controller):
         check_bounds(self.m1, self.m2)
         check_M0(self.M0)
         check_choice("switching", self.switching, ("sign", "boundary-layer"), "eq. 71, Remark 12")
-        check_choice("eta_slope", self.eta_slope, ("printed", "exact"), "eq. 71, NOTES.md item 10")
+        check_choice("eta_slope", self.eta_slope, ("printed", "exact"), "eq. 71, docs/paper-notes.md, item 10")
         for name in ("K1", "K2", "K3", "K4"):
             self._gain(name, "eq. 71")
 
@@ -122,11 +144,14 @@ class SFSMC(Controller):
     def is_continuous(self) -> bool:
         return self.switching == "boundary-layer" and self.s0 > 0
 
-    def _pack_law(self) -> list[float]:
-        switch = SWITCH_SIGN if self.switching == "sign" else SWITCH_BOUNDARY_LAYER
-        slope = SLOPE_PRINTED if self.eta_slope == "printed" else SLOPE_EXACT
-        gains = [g for name in ("K1", "K2", "K3", "K4") for g in self._gain(name, "eq. 71")]
-        return [self.delta2, self.beta, self.v1, self.v2, self.b0, self.b1, self.gamma, switch, self.s0, slope, *gains]
+    def parameter_values(self) -> dict[str, float]:
+        return dict(delta2=self.delta2, beta=self.beta, v1=self.v1, v2=self.v2, b0=self.b0, b1=self.b1,
+                    gamma=self.gamma, switching=SWITCH_SIGN if self.switching == "sign" else SWITCH_BOUNDARY_LAYER,
+                    s0=self.s0, eta_slope=SLOPE_PRINTED if self.eta_slope == "printed" else SLOPE_EXACT,
+                    M0_scalar=self._m0_scalar())
+
+    def gain_values(self) -> dict:
+        return {name: self._gain(name, "eq. 71") for name in GAINS.names}
 
 
 __all__ = ["SFSMC"]

@@ -1,43 +1,84 @@
-"""Compiled dispatch from a plant kind code to its dynamics kernel.
+"""Compiled dispatch from a plant's kind code to its dynamics.
 
-Adding a compiled model: give it a code here, a kernel with the signature of
-``two_link_terms`` (and optionally a closed-form forward dynamics like ``two_link_forward``)
-and a :class:`~fxsmc.plants.base.Plant` subclass whose ``kind`` is the code.
+The loop evaluates a plant through a :class:`PlantData` (kind code, packed parameters, and a
+user's compiled terms function for ``PLANT_USER``). The two-link arm has a closed-form forward
+dynamics that is inlined into every integrator stage (it is the inner loop); every other model
+goes through its terms and a Cholesky solve, kept out of line.
+
+Adding a built-in model: a kind code in ``fxsmc._kinds``, a branch here, and a
+:class:`~fxsmc.plants.base.Plant` subclass. A user's model needs no edit: see :mod:`fxsmc.plugins`.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
 
-from .._jit import inline_kernel, kernel
+import numpy as np
+
+from .._jit import inline_kernel, jit, kernel
+from .._kinds import PLANT_TWO_LINK, PLANT_USER
 from .._linalg import solve_spd
+from ..plugins import CompiledFunction, as_plant_terms
 from .two_link_kernel import two_link_forward, two_link_terms
 
-TWO_LINK = 1
+
+class PlantData(NamedTuple):
+    """A plant as the compiled core sees it."""
+
+    kind: int
+    par: np.ndarray  # float64[:], the model's own layout
+    terms: CompiledFunction  # the user's terms function (PLANT_USER), a no-op otherwise
+
+
+@kernel
+def _no_terms(par, q, dq, M, cq, g, work):
+    """Placeholder terms function of the built-in models (never called)."""
+
+
+def no_terms() -> CompiledFunction:
+    return as_plant_terms(_no_terms)
 
 
 @inline_kernel
-def plant_terms(kind, par, q, dq, M, cq, g):
-    """Fill M(q), C(q, q̇) q̇ and G(q) for the model ``kind`` with parameters ``par``."""
-    if kind == TWO_LINK:
-        two_link_terms(par, q, dq, M, cq, g)
+def plant_terms(plant, q, dq, M, cq, g, work):
+    """Fill M(q), C(q, q̇) q̇ and G(q) of eq. (9)."""
+    if plant.kind == PLANT_TWO_LINK:
+        two_link_terms(plant.par, q, dq, M, cq, g)
+    elif plant.kind == PLANT_USER:
+        plant.terms(plant.par, q, dq, M, cq, g, work)
     else:
         raise ValueError("unknown plant kind")
 
 
 @inline_kernel
-def plant_forward(kind, par, q, dq, f, ddq, M, cq, g, L):
+def plant_forward(plant, q, dq, f, ddq, M, cq, g, L, work):
     """q̈ = M(q)^-1 (f - C q̇ - G): closed form where the model has one, else from
-    :func:`plant_terms` and a Cholesky solve (M, cq, g, L are scratch). False if M is singular."""
-    if kind == TWO_LINK:
-        return two_link_forward(par, q, dq, f, ddq)
-    return _forward_from_terms(kind, par, q, dq, f, ddq, M, cq, g, L)
+    :func:`plant_terms` and a Cholesky solve (M, cq, g, L, work are scratch). False if M is
+    not positive definite."""
+    if plant.kind == PLANT_TWO_LINK:
+        return two_link_forward(plant.par, q, dq, f, ddq)
+    return _forward_from_terms(plant, q, dq, f, ddq, M, cq, g, L, work)
 
 
 @kernel
-def _forward_from_terms(kind, par, q, dq, f, ddq, M, cq, g, L):
+def _forward_from_terms(plant, q, dq, f, ddq, M, cq, g, L, work):
     """The general path of :func:`plant_forward`, kept out of line: inlined at every integrator
     stage it would multiply the compile time for models that have a closed form."""
-    plant_terms(kind, par, q, dq, M, cq, g)
-    for i in range(q.shape[0]):
+    plant_terms(plant, q, dq, M, cq, g, work)
+    n = q.shape[0]
+    for i in range(n):
         f[i] -= cq[i] + g[i]
     return solve_spd(M, f, ddq, L)
+
+
+@jit
+def evaluate_terms(plant, q, dq, M, cq, g, work):
+    """Python entry to :func:`plant_terms`."""
+    plant_terms(plant, q, dq, M, cq, g, work)
+
+
+@jit
+def evaluate_forward(plant, q, dq, f, ddq, work):
+    """Python entry to :func:`plant_forward` (allocates its scratch)."""
+    n = q.shape[0]
+    return plant_forward(plant, q, dq, f, ddq, np.zeros((n, n)), np.zeros(n), np.zeros(n), np.zeros((n, n)), work)

@@ -1,8 +1,9 @@
 """The plant interface: what a manipulator model must provide to be simulated and controlled.
 
-A plant is an immutable description of M(q), C(q, q̇) and G(q) of eq. (9). Models with a
-compiled kernel (``kind`` > 0 in ``plants._dispatch``) run inside the compiled simulator;
-the NumPy methods here are for analysis, tests and real-time use, and call the same kernel.
+A plant is an immutable description of M(q), C(q, q̇) and G(q) of eq. (9). The compiled core
+sees it as a :class:`~fxsmc.plants._dispatch.PlantData` (kind code, packed parameters, terms
+function); the NumPy methods here are for analysis, tests and real-time use, and call the same
+kernels.
 """
 
 from __future__ import annotations
@@ -12,13 +13,13 @@ from typing import ClassVar
 
 import numpy as np
 
-from ._dispatch import plant_terms
+from ._dispatch import PlantData, evaluate_forward, evaluate_terms, no_terms
 
 
 class Plant(ABC):
     """An n-DOF rigid manipulator, M(q) q̈ + C(q, q̇) q̇ + G(q) = τ + τ_d (eq. 9)."""
 
-    #: code of the compiled dynamics kernel in :mod:`fxsmc.plants._dispatch`
+    #: kind code of the compiled dynamics (``fxsmc._kinds.PLANT_*``)
     kind: ClassVar[int]
     #: number of joints
     n: int
@@ -27,18 +28,34 @@ class Plant(ABC):
     def params(self) -> np.ndarray:
         """The model's parameters packed for its compiled kernel."""
 
-    @abstractmethod
+    def workspace_size(self) -> int:
+        """Length of the scratch vector its kernels need (0: none)."""
+        return 1
+
+    def compiled(self) -> PlantData:
+        """The plant as the compiled loop takes it."""
+        return PlantData(self.kind, np.ascontiguousarray(self.params(), dtype=float), no_terms())
+
     def coriolis_matrix(self, q, dq) -> np.ndarray:
         """C(q, q̇) in the model's own factorisation (eq. 68 for the two-link arm)."""
+        raise NotImplementedError(f"{type(self).__name__} provides C(q, q̇) q̇ only (see coriolis)")
+
+    def _vectors(self, *arrays):
+        out = []
+        for a in arrays:
+            v = np.ascontiguousarray(a, dtype=float)
+            if v.shape != (self.n,):
+                raise ValueError(f"expected {self.n} joint values, got shape {v.shape}")
+            out.append(v)
+        return out
 
     def terms(self, q, dq) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """M(q), C(q, q̇) q̇ and G(q) in one kernel call."""
-        q = np.asarray(q, dtype=float)
-        dq = np.asarray(dq, dtype=float)
+        q, dq = self._vectors(q, dq)
         M = np.empty((self.n, self.n))
         cq = np.empty(self.n)
         g = np.empty(self.n)
-        plant_terms(self.kind, self.params(), q, dq, M, cq, g)
+        evaluate_terms(self.compiled(), q, dq, M, cq, g, np.zeros(max(self.workspace_size(), 1)))
         return M, cq, g
 
     def mass_matrix(self, q) -> np.ndarray:
@@ -54,12 +71,14 @@ class Plant(ABC):
         return self.terms(q, np.zeros(self.n))[2]
 
     def forward_dynamics(self, q, dq, tau, tau_d=None) -> np.ndarray:
-        """q̈ = M(q)^-1 (τ + τ_d - C(q, q̇) q̇ - G(q)), eq. (9)."""
-        M, cq, g = self.terms(q, dq)
-        rhs = np.asarray(tau, dtype=float) - cq - g
+        """q̈ = M(q)^-1 (τ + τ_d - C(q, q̇) q̇ - G(q)), eq. (9), by the kernel the loop runs."""
+        q, dq, f = self._vectors(q, dq, tau)
         if tau_d is not None:
-            rhs = rhs + np.asarray(tau_d, dtype=float)
-        return np.linalg.solve(M, rhs)
+            f = f + self._vectors(tau_d)[0]
+        ddq = np.empty(self.n)
+        if not evaluate_forward(self.compiled(), q, dq, f.copy(), ddq, np.zeros(max(self.workspace_size(), 1))):
+            raise np.linalg.LinAlgError("M(q) is not positive definite")
+        return ddq
 
     def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
         """τ = M(q) q̈ + C(q, q̇) q̇ + G(q)."""
@@ -67,9 +86,8 @@ class Plant(ABC):
         return M @ np.asarray(ddq, dtype=float) + cq + g
 
     def inverse_mass_eigenvalue_range(self, samples: int = 64) -> tuple[float, float]:
-        """Extreme eigenvalues of M(q)^-1 over a grid of configurations: the m1, m2 of eq. (36)
-        (read as eigenvalue bounds, NOTES.md item 6). The two-link M depends on q2 only; other
-        models are sampled on a random set of configurations."""
+        """Extreme eigenvalues of M(q)^-1 over random configurations: the m1, m2 of eq. (36),
+        read as eigenvalue bounds (docs/paper-notes.md, item 6)."""
         rng = np.random.default_rng(0)
         lo, hi = np.inf, -np.inf
         for _ in range(samples):

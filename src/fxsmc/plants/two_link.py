@@ -9,14 +9,17 @@ from typing import ClassVar
 
 import numpy as np
 
+from .._kinds import PLANT_TWO_LINK
+from .._layout import Layout
 from .._validation import ParameterError, check_finite, check_greater, check_nonnegative
-from ._dispatch import TWO_LINK
+from ..paper import ARM_NOMINAL, ARM_TRUE
 from .base import Plant
+from .two_link_kernel import PARAMETERS
 
 #: Section 4: l1 = 1 m, l2 = 0.8 m, m1 = 0.5 kg, m2 = 1.5 kg, I1 = I2 = 5 kg m^2, g = 9.81
-PAPER_TRUE = dict(l1=1.0, l2=0.8, m1=0.5, m2=1.5, I1=5.0, I2=5.0, g=9.81)
-#: Section 4: m1^0 = 0.6 kg, m2^0 = 1.8 kg, I1^0 = I2^0 = 6 kg m^2 (1.2 x true, NOTES.md item 8)
-PAPER_NOMINAL = dict(l1=1.0, l2=0.8, m1=0.6, m2=1.8, I1=6.0, I2=6.0, g=9.81)
+PAPER_TRUE = dict(ARM_TRUE)
+#: Section 4: m1^0 = 0.6 kg, m2^0 = 1.8 kg, I1^0 = I2^0 = 6 kg m^2 (1.2 x true, paper-notes item 8)
+PAPER_NOMINAL = dict(ARM_NOMINAL)
 #: Joints 2 and 3 of a small collaborative arm in a vertical plane, for Section 5
 #: (docs/experiment.md says where each number comes from): upper arm 0.26 m and forearm 0.22 m;
 #: 3.8 kg at the elbow (joint-3 drive and upper arm) and 0.7 kg at the forearm end; I1, I2 the
@@ -33,7 +36,7 @@ class TwoLinkArm(Plant):
     """Two-link arm in a vertical plane, eq. (68).
 
     Link masses are point masses at the link ends; ``I1`` and ``I2`` are joint-side inertias
-    that enter M11 and M22 only, as printed (NOTES.md item 9). Defaults are the true
+    that enter M11 and M22 only, as printed (docs/paper-notes.md, item 9). Defaults are the true
     parameters of Section 4; :meth:`paper_nominal` gives the controller's nominal model.
     """
 
@@ -45,8 +48,9 @@ class TwoLinkArm(Plant):
     I2: float = PAPER_TRUE["I2"]
     g: float = PAPER_TRUE["g"]
 
-    kind: ClassVar[int] = TWO_LINK
+    kind: ClassVar[int] = PLANT_TWO_LINK
     n: ClassVar[int] = 2
+    layout: ClassVar[Layout] = PARAMETERS
 
     def __post_init__(self):
         for name in ("l1", "l2", "m1", "m2"):
@@ -86,11 +90,11 @@ class TwoLinkArm(Plant):
         return self.replace(m1=self.m1 * factor, m2=self.m2 * factor, I1=self.I1 * factor, I2=self.I2 * factor)
 
     def params(self) -> np.ndarray:
-        return np.array([self.l1, self.l2, self.m1, self.m2, self.I1, self.I2, self.g])
+        return PARAMETERS.pack({name: getattr(self, name) for name in PARAMETERS.names})
 
     def coriolis_matrix(self, q, dq) -> np.ndarray:
         """C(q, q̇) as printed in eq. (68). Its C q̇ is right, but Ṁ - 2C is not skew-symmetric
-        for this factorisation (NOTES.md item 9)."""
+        for this factorisation (docs/paper-notes.md, item 9)."""
         a = self.m2 * self.l1 * self.l2 * math.sin(q[1])
         return np.array([[-2.0 * a * dq[1], -a * dq[1]], [a * dq[0], 0.0]])
 

@@ -6,30 +6,31 @@ import math
 
 
 from .._jit import inline_kernel
+from .._layout import Layout
 
-# layout of the packed parameter vector
-L1, L2, M1, M2, I1, I2, GRAV = range(7)
+PARAMETERS = Layout("l1", "l2", "m1", "m2", "I1", "I2", "g")
+P = PARAMETERS.index
 
 
 @inline_kernel
 def two_link_terms(par, q, dq, M, cq, g):
     """M(q), C(q, q̇) q̇ and G(q) of eq. (68).
 
-    I1 enters M11 only and I2 enters M22 only (joint-side inertias, NOTES.md item 9); gravity
+    I1 enters M11 only and I2 enters M22 only (joint-side inertias, docs/paper-notes.md, item 9); gravity
     acts in the plane of the arm, q1 measured from the horizontal.
     """
-    l1, l2, m1, m2 = par[L1], par[L2], par[M1], par[M2]
+    l1, l2, m1, m2 = par[P.l1], par[P.l2], par[P.m1], par[P.m2]
     c2 = math.cos(q[1])
     s2 = math.sin(q[1])
     a = m2 * l1 * l2
-    M[0, 0] = (m1 + m2) * l1 * l1 + m2 * l2 * l2 + 2.0 * a * c2 + par[I1]
+    M[0, 0] = (m1 + m2) * l1 * l1 + m2 * l2 * l2 + 2.0 * a * c2 + par[P.I1]
     M[0, 1] = m2 * l2 * l2 + a * c2
     M[1, 0] = M[0, 1]
-    M[1, 1] = m2 * l2 * l2 + par[I2]
+    M[1, 1] = m2 * l2 * l2 + par[P.I2]
     # C q̇ with C11 = -2 a s2 q̇2, C12 = -a s2 q̇2, C21 = a s2 q̇1, C22 = 0
     cq[0] = -a * s2 * dq[1] * (2.0 * dq[0] + dq[1])
     cq[1] = a * s2 * dq[0] * dq[0]
-    grav = par[GRAV]
+    grav = par[P.g]
     c12 = math.cos(q[0] + q[1])
     g[0] = (m1 + m2) * grav * l1 * math.cos(q[0]) + m2 * grav * l2 * c12
     g[1] = m2 * l2 * grav * c12
@@ -43,16 +44,16 @@ def two_link_forward(par, q, dq, f, ddq):
     compiler keeps everything in registers (this is the integrator's inner loop).
     Returns False if M is not positive definite.
     """
-    l1, l2, m1, m2 = par[L1], par[L2], par[M1], par[M2]
+    l1, l2, m1, m2 = par[P.l1], par[P.l2], par[P.m1], par[P.m2]
     q1, q2, w1, w2 = q[0], q[1], dq[0], dq[1]
     c2 = math.cos(q2)
     s2 = math.sin(q2)
     a = m2 * l1 * l2
     b = m2 * l2 * l2
-    m11 = (m1 + m2) * l1 * l1 + b + 2.0 * a * c2 + par[I1]
+    m11 = (m1 + m2) * l1 * l1 + b + 2.0 * a * c2 + par[P.I1]
     m12 = b + a * c2
-    m22 = b + par[I2]
-    grav = par[GRAV]
+    m22 = b + par[P.I2]
+    grav = par[P.g]
     c12 = math.cos(q1 + q2)
     g2 = m2 * l2 * grav * c12
     g1 = (m1 + m2) * grav * l1 * math.cos(q1) + g2

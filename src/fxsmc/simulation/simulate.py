@@ -15,17 +15,24 @@ from ..metrics import Metrics, new_accumulator
 from ..plants import Plant
 from ..references import paper_reference
 from ..signals import Signal
+from .._kinds import (INTEGRATOR_DOPRI5, INTEGRATOR_EULER, INTEGRATOR_RK4, STATUS_LAW_FAILED, STATUS_LIMIT,
+                      STATUS_MAX_STEPS, STATUS_NONFINITE, STATUS_OK, STATUS_REFERENCE_NONFINITE, STATUS_SINGULAR,
+                      STATUS_TORQUE_NONFINITE, VELOCITY_DIFFERENCE, VELOCITY_TRUE)
 from . import _loop
+from ._system import RECORD, Config, System, new_workspace, record_width
 from .result import SimulationDiverged, SimulationResult
 from .sensors import Sensor
 
-INTEGRATORS = {"euler": _loop.EULER, "rk4": _loop.RK4, "dopri5": _loop.DOPRI5}
+INTEGRATORS = {"euler": INTEGRATOR_EULER, "rk4": INTEGRATOR_RK4, "dopri5": INTEGRATOR_DOPRI5}
 _STATUS = {
-    _loop.OK: ("ok", ""),
-    _loop.NONFINITE: ("diverged", "the state became non-finite"),
-    _loop.LIMIT: ("diverged", "|q| or |q̇| exceeded the divergence limit"),
-    _loop.SINGULAR: ("diverged", "the mass matrix M(q) lost positive definiteness"),
-    _loop.MAX_STEPS: ("failed", "the adaptive integrator reached max_steps or a step below 1e-14 s"),
+    STATUS_OK: ("ok", ""),
+    STATUS_NONFINITE: ("diverged", "the state became non-finite"),
+    STATUS_LIMIT: ("diverged", "|q| or |q̇| exceeded the divergence limit"),
+    STATUS_SINGULAR: ("diverged", "the mass matrix M(q) of the plant lost positive definiteness"),
+    STATUS_MAX_STEPS: ("failed", "the adaptive integrator reached max_steps or a step below 1e-14 s"),
+    STATUS_LAW_FAILED: ("failed", "the control law could not be evaluated (e.g. a singular nominal M0)"),
+    STATUS_TORQUE_NONFINITE: ("diverged", "the control law returned a non-finite torque"),
+    STATUS_REFERENCE_NONFINITE: ("failed", "the reference q_d(t) or its derivatives are not finite"),
 }
 
 
@@ -101,38 +108,6 @@ def simulate(
     if ctrl_every < 1 or abs(ctrl_every * dt - period) > 1e-9 * max(period, dt):
         raise ParameterError(f"control_period must be a positive multiple of dt = {dt:g} s, got {period:g} s")
 
-    sys_ = (
-        plant.kind, plant.params(),
-        controller.model.kind, controller.model.params(),
-        controller.kind, controller.pack(),
-        reference.kind, reference.pack(),
-        disturbance.kind, disturbance.pack(),
-        tau_max,
-    )
-    cfg = np.zeros(_loop.CFG_SIZE)
-    cfg[_loop.CFG_T0] = t0
-    cfg[_loop.CFG_DT] = dt
-    cfg[_loop.CFG_CTRL_EVERY] = ctrl_every
-    cfg[_loop.CFG_QUANTUM] = sensor.quantum
-    cfg[_loop.CFG_VEL_MODE] = _loop.VEL_DIFFERENCE if sensor.velocity == "difference" else _loop.VEL_TRUE
-    cfg[_loop.CFG_VEL_ALPHA] = sensor.filter_alpha(period)
-    cfg[_loop.CFG_THRESHOLD] = settling_threshold
-    cfg[_loop.CFG_LIMIT] = divergence_limit
-    cfg[_loop.CFG_KEEP] = keep_every
-    cfg[_loop.CFG_INTEGRATOR] = INTEGRATORS[integrator]
-    cfg[_loop.CFG_RTOL] = rtol
-    cfg[_loop.CFG_ATOL] = atol
-    cfg[_loop.CFG_T_FINAL] = t_final
-    cfg[_loop.CFG_MAX_STEPS] = max_steps
-
-    x = np.concatenate([q0, dq0])
-    H = np.zeros((_loop.H_ROWS, n))
-    acc = new_accumulator(n)
-    n_samples = int(math.floor((t_final - t0) / dt + 1e-9)) + 1
-    out = np.zeros((n_samples // keep_every + 1, _loop.record_width(n)))
-    info = dict(integrator=integrator, dt=dt, control_period=period, t0=t0, t_final=t_final, n=n,
-                controller=controller.name, keep_every=keep_every)
-    start = time.perf_counter()
     if integrator == "dopri5":
         if not controller.is_continuous:
             raise ParameterError(
@@ -141,8 +116,30 @@ def simulate(
             )
         if ctrl_every != 1 or not sensor.is_ideal:
             raise ParameterError("integrator 'dopri5' runs the law in continuous time: it takes neither a control_period nor a sensor model")
+        if controller.state_size > 0:
+            raise ParameterError(f"integrator 'dopri5' cannot run {controller.name}: a law with state needs a fixed step "
+                                 "(the adaptive integrator evaluates the law at stages it may reject); use 'rk4'")
+
+    system = System(plant.compiled(), controller.model.compiled(), controller.compiled(), reference.compiled(),
+                    disturbance.compiled(), np.ascontiguousarray(tau_max, dtype=float))
+    cfg = Config(
+        t0=float(t0), dt=float(dt), ctrl_every=int(ctrl_every), quantum=float(sensor.quantum),
+        velocity=VELOCITY_DIFFERENCE if sensor.velocity == "difference" else VELOCITY_TRUE,
+        velocity_alpha=float(sensor.filter_alpha(period)), threshold=float(settling_threshold),
+        divergence_limit=float(divergence_limit), keep_every=int(keep_every), integrator=INTEGRATORS[integrator],
+        rtol=float(rtol), atol=float(atol), t_final=float(t_final), max_steps=int(max_steps),
+    )
+    x = np.ascontiguousarray(np.stack([q0, dq0]))
+    ws = new_workspace(n, controller.model.workspace_size(), plant.workspace_size())
+    acc = new_accumulator(n)
+    n_samples = int(math.floor((t_final - t0) / dt + 1e-9)) + 1
+    out = np.zeros((n_samples // keep_every + 1, record_width(n)))
+    info = dict(integrator=integrator, dt=dt, control_period=period, t0=t0, t_final=t_final, n=n,
+                controller=controller.name, keep_every=keep_every)
+    start = time.perf_counter()
+    if integrator == "dopri5":
         counters = np.zeros(4, dtype=np.int64)
-        code, done = _loop.run_dopri5(sys_, cfg, x, H, acc, out, counters)
+        code, done = _loop.run_dopri5(system, cfg, x, ws, acc, out, np.zeros((7, 2, n)), np.zeros((4, 2, n)), counters)
         if progress:
             progress(1.0)
         info.update(accepted_steps=int(counters[0]), rejected_steps=int(counters[1]), rhs_evaluations=int(counters[2]),
@@ -151,14 +148,15 @@ def simulate(
         n_steps = n_samples - 1
         chunks = 40 if progress else 1
         bounds = np.linspace(0, n_samples, chunks + 1).astype(np.int64)
-        code, done = _loop.OK, 0
+        code, done = STATUS_OK, 0
         for a, b in zip(bounds[:-1], bounds[1:]):
-            code, done = _loop.run_fixed(sys_, cfg, int(a), int(b), n_steps, x, H, acc, out)
+            code, done = _loop.run_fixed(system, cfg, int(a), int(b), n_steps, x, ws, acc, out)
             if progress:
                 progress(done / n_samples)
-            if code != _loop.OK:
+            if code != STATUS_OK:
                 break
-        info.update(steps=done - 1 if code == _loop.OK else done, rhs_evaluations=(4 if integrator == "rk4" else 1) * max(done - 1, 0))
+        info.update(steps=done - 1 if code == STATUS_OK else done,
+                    rhs_evaluations=(4 if integrator == "rk4" else 1) * max(done - 1, 0))
     info["wall_time_s"] = time.perf_counter() - start
 
     kept = (done - 1) // keep_every + 1 if done > 0 else 0
@@ -181,10 +179,12 @@ def _vector(name: str, value, n: int) -> np.ndarray:
 
 
 def _result(rec: np.ndarray, n: int, metrics: Metrics, status: str, message: str, info: dict) -> SimulationResult:
-    def cols(block):
+    def cols(name):
+        block = RECORD.names.index(name)
         return rec[:, 1 + block * n : 1 + (block + 1) * n].copy()
 
     return SimulationResult(
-        t=rec[:, 0].copy(), q=cols(0), dq=cols(1), q_d=cols(2), dq_d=cols(3), s=cols(4), tau=cols(5),
-        tau_parts=np.stack([cols(6), cols(7), cols(8)]), metrics=metrics, status=status, message=message, info=info,
+        t=rec[:, 0].copy(), q=cols("q"), dq=cols("dq"), q_d=cols("q_d"), dq_d=cols("dq_d"), s=cols("s"),
+        tau=cols("tau"), tau_parts=np.stack([cols("part0"), cols("part1"), cols("part2")]), metrics=metrics,
+        status=status, message=message, info=info,
     )

@@ -1,0 +1,116 @@
+"""The compiled interfaces of a control law and of a plant, for fxsmc's laws and a user's own.
+
+A law is a compiled function of one fixed signature, called by the compiled loop through a
+function pointer. fxsmc's own laws are written exactly this way, so a user's law runs in the
+same compiled loop (``simulate``, ``fxsmc compare``), with no edit of fxsmc and no recompile of the
+loop. ``examples/super_twisting.py`` is a complete example.
+
+Law
+---
+``law(par, gains, state, t, x, M0, out, W) -> int``, compiled with :data:`LAW_SIGNATURE`:
+
+* ``par``   float64[:]       the law's scalar parameters (its own :class:`~fxsmc._layout.Layout`)
+* ``gains`` float64[:, :]    per-joint gains, one row per gain (its own :class:`~fxsmc._layout.Rows`)
+* ``state`` float64[:]       the law's persistent state (integrators, adaptive gains, filters);
+  the loop keeps it across control instants and resets it at the start of each run
+* ``t``     float64          time of this control instant (s)
+* ``x``     float64[7, n]    inputs, rows :data:`LAW_INPUT`: measured q, q̇, the reference
+  q_d, q̇_d, q̈_d, and the nominal model's C0(q, q̇) q̇ and G0(q) (eq. 11)
+* ``M0``    float64[n, n]    the nominal model's M0(q); the law may overwrite it (eq. 41 does)
+* ``out``   float64[5, n]    outputs, rows :data:`LAW_OUTPUT`: τ, its three parts, the sliding
+  variable s (parts and s are for plots and metrics; the loop applies ``out[OUT.tau]``)
+* ``W``     float64[4+2n, n] scratch: 4 vectors, then two n x n matrices
+* returns ``STATUS_OK`` (0), or ``STATUS_LAW_FAILED`` when it cannot compute τ (the run stops
+  with that message)
+
+A law must not allocate (compile it with :func:`law_kernel`, which turns reference counting
+off). A stateful law (``state_size > 0``) cannot run under the adaptive integrator, which
+evaluates the law at trial stages that it may reject.
+
+Plant
+-----
+``terms(par, q, dq, M, cq, g, work)``, compiled with :data:`PLANT_TERMS_SIGNATURE`, fills
+M(q), C(q, q̇) q̇ and G(q) of eq. (9); forward dynamics is a Cholesky solve of M.
+"""
+
+from __future__ import annotations
+
+import functools
+
+from numba import njit, types
+from numba.experimental.function_type import _get_wrapper_address
+
+from ._kinds import STATUS_LAW_FAILED, STATUS_OK
+from ._layout import Rows
+
+#: rows of the law's input array ``x``
+LAW_INPUT = Rows("q", "dq", "q_d", "dq_d", "ddq_d", "cq0", "g0")
+#: rows of the law's output array ``out``
+LAW_OUTPUT = Rows("tau", "part0", "part1", "part2", "s")
+IN = LAW_INPUT.index
+OUT = LAW_OUTPUT.index
+#: scratch vectors before the two scratch matrices in ``W``
+LAW_SCRATCH_VECTORS = 4
+
+_vec = types.float64[::1]
+_mat = types.float64[:, ::1]
+LAW_SIGNATURE = types.int64(_vec, _mat, _vec, types.float64, _mat, _mat, _mat, _mat)
+PLANT_TERMS_SIGNATURE = types.none(_vec, _vec, _vec, _mat, _vec, _vec, _vec)
+
+
+def law_scratch_shape(n: int) -> tuple[int, int]:
+    """Shape of ``W``: :data:`LAW_SCRATCH_VECTORS` vectors, then two n x n matrices."""
+    return (LAW_SCRATCH_VECTORS + 2 * n, n)
+
+
+class CompiledFunction(types.WrapperAddressProtocol):
+    """A compiled function as a first-class value of one signature, storable in the NamedTuples
+    the compiled loop takes (Numba types it as ``FunctionType[signature]``, so the loop compiles
+    once for every function of that signature)."""
+
+    def __init__(self, dispatcher, signature):
+        dispatcher.compile(signature.args)
+        self.dispatcher = dispatcher
+        self._signature = signature
+        self._address = _get_wrapper_address(dispatcher, signature)
+
+    def __wrapper_address__(self) -> int:
+        return self._address
+
+    def signature(self):
+        return self._signature
+
+    def __call__(self, *args):
+        return self.dispatcher(*args)
+
+    def __repr__(self) -> str:
+        return f"CompiledFunction({self.dispatcher.py_func.__qualname__})"
+
+
+def law_kernel(fn=None, *, cache: bool = True):
+    """Compile a law for the loop: ``@law_kernel`` over a function of the law signature."""
+    def wrap(f):
+        return njit(cache=cache, _nrt=False)(f)
+    return wrap(fn) if fn is not None else wrap
+
+
+def plant_kernel(fn=None, *, cache: bool = True):
+    """Compile a plant's terms function: ``@plant_kernel`` over ``terms(par, q, dq, M, cq, g, work)``."""
+    def wrap(f):
+        return njit(cache=cache, _nrt=False)(f)
+    return wrap(fn) if fn is not None else wrap
+
+
+@functools.lru_cache(maxsize=None)
+def as_law(dispatcher) -> CompiledFunction:
+    """The first-class value of a law kernel (compiled on first use, then kept)."""
+    return CompiledFunction(dispatcher, LAW_SIGNATURE)
+
+
+@functools.lru_cache(maxsize=None)
+def as_plant_terms(dispatcher) -> CompiledFunction:
+    return CompiledFunction(dispatcher, PLANT_TERMS_SIGNATURE)
+
+
+__all__ = ["LAW_INPUT", "LAW_OUTPUT", "IN", "OUT", "LAW_SIGNATURE", "PLANT_TERMS_SIGNATURE", "law_kernel",
+           "plant_kernel", "law_scratch_shape", "CompiledFunction", "STATUS_OK", "STATUS_LAW_FAILED"]
