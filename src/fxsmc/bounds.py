@@ -16,7 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import check_greater, check_open_interval, check_ordered, positive_diagonal
+from ._validation import ParameterError, check_greater, check_open_interval, check_ordered, positive_diagonal
+from .paper import TABLE1
 
 
 @dataclass(frozen=True)
@@ -31,12 +32,13 @@ class SettlingTimeBound:
         return self.T_r + self.T_s
 
 
-def settling_time_bound(n: int = 2, *, k: float = 1.0, K0=2.0, K1=2.0, K2=2.0, r: float = 1.2, p: float = 0.5,
-                        q: float = 1.5, m1: float = 0.09, m2: float = 0.2) -> SettlingTimeBound:
+def settling_time_bound(n: int = 2, *, k: float = TABLE1["k"], K0=TABLE1["K0"], K1=TABLE1["K1"], K2=TABLE1["K2"],
+                        r: float = TABLE1["r"], p: float = TABLE1["p"], q: float = TABLE1["q"], m1: float = TABLE1["m1"],
+                        m2: float = TABLE1["m2"]) -> SettlingTimeBound:
     """Theorem 2's bound for an n-joint arm (defaults: Table 1). Gains are scalars or diagonals;
     only their smallest eigenvalue enters."""
     if not (isinstance(n, (int, np.integer)) and n >= 1):
-        raise ValueError(f"n must be a positive integer (eq. 45), got {n!r}")
+        raise ParameterError(f"n must be a positive integer (eq. 45), got {n!r}")
     check_greater("k", k, 0.0, "eq. 45")
     check_greater("r", r, 1.0, "eq. 45")
     check_open_interval("p", p, 0.0, 1.0, "eq. 46")

@@ -141,7 +141,7 @@ def _fixed_tsm(x, p, delta1):
 @njit(cache=True, inline="always")
 def _fixed_tsm_slope(x, p, delta1):
     """d s1^p/dx: p|x|^(p-1) outside, delta1^(p-1) inside. It jumps by 1/p at |x| = delta1
-    (NOTES.md item 5); this jump is what makes the Fixed TSMC torque jump."""
+    (paper-notes item 5); this jump is what makes the Fixed TSMC torque jump."""
     ax = abs(x)
     if ax >= delta1:
         return p * _pow(ax, p - 1.0)
@@ -150,7 +150,7 @@ def _fixed_tsm_slope(x, p, delta1):
 
 @njit(cache=True, inline="always")
 def _sfsm_coefficients(delta2):
-    """A and B of the corrected eq. (28) (NOTES.md item 1)."""
+    """A and B of the corrected eq. (28) (paper-notes item 1)."""
     ld = math.log(delta2)
     den = 1.0 - delta2 - delta2 * ld
     return (-1.0 - ld) / den, delta2 ** (-2.0 * delta2) / den
@@ -161,7 +161,7 @@ def _sfsm(x, delta2):
     """s2(x) of eq. (28), corrected: A sig^(2-d2)(x) + B x d2^|x| inside |x| < d2.
 
     The printed text lost the factor x before d2^|x|; without it the function is neither zero
-    at 0 nor continuous at d2 (NOTES.md item 1).
+    at 0 nor continuous at d2 (paper-notes item 1).
     """
     ax = abs(x)
     if ax >= delta2:
@@ -321,7 +321,7 @@ def fixed_tsm(x, p: float, delta1: float):
 
 
 def fixed_tsm_slope(x, p: float, delta1: float):
-    r"""d s1^p/dx of eq. (26): p|x|^(p-1) for |x| >= delta1, delta1^(p-1) inside (NOTES.md item 12)."""
+    r"""d s1^p/dx of eq. (26): p|x|^(p-1) for |x| >= delta1, delta1^(p-1) inside (paper-notes item 12)."""
     p = check_open_interval("p", p, 0.0, 1.0, "eq. 26")
     delta1 = check_half_open("delta1", delta1, 0.0, 1.0, "eq. 26")
     return _out(_fixed_tsm_slope_u(_x(x), p, delta1))
@@ -335,7 +335,7 @@ def sfsm(x, delta2: float, form: str = "corrected"):
     r"""The SFSM function s2(x) of eq. (28) (Zhang et al.); requires 0 < delta2 < e^-1.
 
     ``form="corrected"`` (default) restores the factor x lost from the printed text
-    (NOTES.md item 1): s2 = A sig^(2-d2)(x) + B x d2^|x| for |x| < d2, which is continuous in
+    (paper-notes item 1): s2 = A sig^(2-d2)(x) + B x d2^|x| for |x| < d2, which is continuous in
     value and slope at |x| = d2. ``form="printed"`` is the text as printed, discontinuous at 0
     and at d2; it exists only to show the defect.
     """
@@ -344,7 +344,7 @@ def sfsm(x, delta2: float, form: str = "corrected"):
         return _out(_sfsm_u(_x(x), delta2))
     if form == "printed":
         return _out(_sfsm_printed_u(_x(x), delta2))
-    raise ValueError(f"form must be 'corrected' or 'printed' (eq. 28, NOTES.md item 1), got {form!r}")
+    raise ValueError(f"form must be 'corrected' or 'printed' (eq. 28, paper-notes item 1), got {form!r}")
 
 
 def sfsm_slope(x, delta2: float):

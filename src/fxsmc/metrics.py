@@ -9,7 +9,7 @@ output), and :func:`metrics_from_samples` applies it to arrays.
 * total variation, eq. (73): Σ_k |τ_k+1 - τ_k|, summed over joints (also given per joint)
 * MAE: mean of |e_i| over samples and joints (also per joint)
 * energy, eq. (74): ``energy_integral`` = ∫ τᵀτ dt, and ``energy_sum`` = Σ_k τ_kᵀτ_k without
-  the factor dt, the reading that fits Table 3's magnitudes (NOTES.md item 13)
+  the factor dt, the reading that fits Table 3's magnitudes (paper-notes item 13)
 """
 
 from __future__ import annotations

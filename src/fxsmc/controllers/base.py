@@ -23,7 +23,6 @@ import numpy as np
 from .._layout import Layout, Rows
 from .._validation import ParameterError, check_choice, check_ordered, positive_diagonal
 from ..plants import Plant, TwoLinkArm
-from ..plants._dispatch import evaluate_terms
 from ..plugins import IN, LAW_INPUT, LAW_OUTPUT, OUT, CompiledFunction, as_law, law_scratch_shape
 
 M0_OPTIONS = ("nominal", "scalar")
@@ -134,7 +133,7 @@ class RealtimeController:
     def __init__(self, controller: Controller):
         self.controller = controller
         self.n = n = controller.n
-        self._model = controller.model.compiled()
+        self._terms = controller.model.terms_function()
         self._law = controller.compiled()
         self._work = np.zeros(max(controller.model.workspace_size(), 1))
         self._x = np.zeros((LAW_INPUT.size, n))
@@ -153,7 +152,7 @@ class RealtimeController:
     def __call__(self, t, q, dq, q_d, dq_d, ddq_d) -> np.ndarray:
         x = self._x
         x[IN.q], x[IN.dq], x[IN.q_d], x[IN.dq_d], x[IN.ddq_d] = q, dq, q_d, dq_d, ddq_d
-        evaluate_terms(self._model, x[IN.q], x[IN.dq], self._M0, x[IN.cq0], x[IN.g0], self._work)
+        self._terms(x[IN.q], x[IN.dq], self._M0, x[IN.cq0], x[IN.g0], self._work)
         law = self._law
         if self._kernel(law.par, law.gains, law.state, float(t), x, self._M0, self._out, self._W) != 0:
             raise LawFailed(f"{self.controller.name}: the law could not be evaluated at t = {float(t):g} s")

@@ -12,8 +12,8 @@ from ..plants import TwoLinkArm
 from ..references import paper_reference
 from ..simulation import SimulationResult, simulate
 
-PAPER_Q0 = (1.0, 1.5)
-PAPER_DT = 1e-5
+from ..paper import DT as PAPER_DT
+from ..paper import Q0 as PAPER_Q0
 
 
 def paper_controller(name: str, p: float | None = None, M0: str = "nominal") -> Controller:

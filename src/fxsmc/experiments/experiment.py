@@ -23,6 +23,7 @@ import numpy as np
 from .. import plotting
 from ..controllers import FCFSMC, SFSMC, Controller, FixedTSMC, PDGravity
 from ..metrics import metrics_from_samples
+from ..paper import EXPERIMENT, S0
 from ..plants import TwoLinkArm
 from ..references import experiment_reference
 from ..simulation import Sensor, SimulationResult, simulate
@@ -35,16 +36,16 @@ CONTROLLERS = ("fcfsmc", "fixed-tsmc", "sfsmc", "pd-gravity")
 class LoopSettings:
     """The real loop of Section 5 (every field settable; defaults are the paper's)."""
 
-    control_period: float = 5e-3
+    control_period: float = EXPERIMENT["control_period"]
     dt: float = 1e-4
-    encoder_bits: int | None = 17
+    encoder_bits: int | None = EXPERIMENT["encoder_bits"]
     velocity: str = "difference"
     velocity_cutoff_hz: float | None = None
-    torque_limit: tuple = (157.0, 54.0)
+    torque_limit: tuple = EXPERIMENT["torque_limit"]
     t_final: float = 20.0
     threshold: float = 1e-2
-    s0: float = 5e-3  # Table 1's boundary layer, which Section 5 keeps ("other parameters as Table 1")
-    M0: str = "nominal"  # the M0 reading of the SMC laws (NOTES.md item 7)
+    s0: float = S0  # Table 1's boundary layer, which Section 5 keeps ("other parameters as Table 1")
+    M0: str = "nominal"  # the M0 reading of the SMC laws (paper-notes item 7)
     plant: TwoLinkArm = field(default_factory=TwoLinkArm.cobot_true)
     model: TwoLinkArm = field(default_factory=TwoLinkArm.cobot_nominal)
 
@@ -52,20 +53,23 @@ class LoopSettings:
         return Sensor(encoder_bits=self.encoder_bits, velocity=self.velocity, velocity_cutoff_hz=self.velocity_cutoff_hz)
 
 
-def section5_controller(name: str, model: TwoLinkArm, s0: float = 5e-3, M0: str = "nominal") -> Controller:
+def section5_controller(name: str, model: TwoLinkArm, s0: float = S0, M0: str = "nominal") -> Controller:
     """Section 5's gains: b0 = 18, b1 = 5, b2 = 8, m1 = 1.3, m2 = 2.1; K0 = K1 = K2 = 1.2 I and
     k = 1 for FCFSMC and Fixed TSMC; SFSMC with K3 = K4 = 2 I, v1 = 2.5, v2 = 0.5, β = 1.9, its
     other parameters from Table 1 and a boundary layer (Remark 12); PD k_p = diag(200, 200),
     k_d = diag(100, 80)."""
-    bounds = dict(b0=18.0, b1=5.0, m1=1.3, m2=2.1, M0=M0, model=model)
+    x = EXPERIMENT
+    bounds = dict(b0=x["b0"], b1=x["b1"], m1=x["m1"], m2=x["m2"], M0=M0, model=model)
+    fixed_time = dict(b2=x["b2"], K0=x["K"], K1=x["K"], K2=x["K"], k=x["k"], s0=s0, **bounds)
     if name == "fcfsmc":
-        return FCFSMC(b2=8.0, K0=1.2, K1=1.2, K2=1.2, k=1.0, s0=s0, **bounds)
+        return FCFSMC(**fixed_time)
     if name == "fixed-tsmc":
-        return FixedTSMC(b2=8.0, K0=1.2, K1=1.2, K2=1.2, k=1.0, s0=s0, **bounds)
+        return FixedTSMC(**fixed_time)
     if name == "sfsmc":
-        return SFSMC(K3=2.0, K4=2.0, v1=2.5, v2=0.5, beta=1.9, switching="boundary-layer", s0=s0, **bounds)
+        return SFSMC(K3=x["sfsmc_K3"], K4=x["sfsmc_K4"], v1=2.5, v2=0.5, beta=1.9, switching="boundary-layer", s0=s0,
+                     **bounds)
     if name == "pd-gravity":
-        return PDGravity(kp=(200.0, 200.0), kd=(100.0, 80.0), model=model)
+        return PDGravity(kp=x["pd_kp"], kd=x["pd_kd"], model=model)
     raise ValueError(f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}")
 
 

@@ -11,11 +11,7 @@ from ..plotting import plt
 from ..references import paper_reference
 from ._common import dump, paper_run, save
 
-#: Table 2 initial positions (I1 starts on the reference: q_d(0) = [0.2, 2.0])
-TABLE2 = {
-    "I1": (0.20, 2.00), "I2": (0.50, 1.80), "I3": (0.75, 1.65), "I4": (1.00, 1.50),
-    "I5": (1.25, 1.25), "I6": (1.50, 1.00), "I7": (1.75, 0.75), "I8": (2.00, 0.50),
-}
+from ..paper import TABLE2
 PAPER_PERCENT = {"max_abs_tau1_ratio": 70.53, "max_abs_tau2_ratio": 45.07, "spread_tau1": {"fcfsmc": 9.37, "fixed-tsmc": 23.37},
                  "spread_tau2": {"fcfsmc": 0.73, "fixed-tsmc": 31.6}}
 
@@ -26,7 +22,7 @@ def run(out: Path, t_final: float = 2.0, M0: str = "nominal", progress=None) -> 
     table = {}
     for k, ic in enumerate(names):
         q0 = TABLE2[ic]
-        row = {"q0": list(q0), "initial_error_table2": list(qd0 - np.array(q0))}  # Table 2 prints q_d(0) - q(0) (NOTES.md item 4)
+        row = {"q0": list(q0), "initial_error_table2": list(qd0 - np.array(q0))}  # Table 2 prints q_d(0) - q(0) (paper-notes item 4)
         for name in ("fcfsmc", "fixed-tsmc"):
             m = paper_run(name, 0.2, M0=M0, t_final=t_final, q0=q0, keep_every=10**6).metrics
             row[name] = {"max_tau1": m.torque_max[0], "min_tau2": m.torque_min[1], "max_abs": [max(abs(a), abs(b)) for a, b in zip(m.torque_min, m.torque_max)],

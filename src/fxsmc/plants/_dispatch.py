@@ -40,14 +40,21 @@ def no_terms() -> CompiledFunction:
 
 
 @inline_kernel
-def plant_terms(plant, q, dq, M, cq, g, work):
-    """Fill M(q), C(q, q̇) q̇ and G(q) of eq. (9)."""
-    if plant.kind == PLANT_TWO_LINK:
-        two_link_terms(plant.par, q, dq, M, cq, g)
-    elif plant.kind == PLANT_USER:
-        plant.terms(plant.par, q, dq, M, cq, g, work)
+def builtin_terms(kind, par, q, dq, M, cq, g, work):
+    """M(q), C(q, q̇) q̇ and G(q) of a built-in model."""
+    if kind == PLANT_TWO_LINK:
+        two_link_terms(par, q, dq, M, cq, g)
     else:
         raise ValueError("unknown plant kind")
+
+
+@inline_kernel
+def plant_terms(plant, q, dq, M, cq, g, work):
+    """Fill M(q), C(q, q̇) q̇ and G(q) of eq. (9)."""
+    if plant.kind == PLANT_USER:
+        plant.terms(plant.par, q, dq, M, cq, g, work)
+    else:
+        builtin_terms(plant.kind, plant.par, q, dq, M, cq, g, work)
 
 
 @inline_kernel
@@ -72,9 +79,10 @@ def _forward_from_terms(plant, q, dq, f, ddq, M, cq, g, L, work):
 
 
 @jit
-def evaluate_terms(plant, q, dq, M, cq, g, work):
-    """Python entry to :func:`plant_terms`."""
-    plant_terms(plant, q, dq, M, cq, g, work)
+def evaluate_builtin_terms(kind, par, q, dq, M, cq, g, work):
+    """Python entry to :func:`builtin_terms`: arrays and scalars only, so that Numba's fast
+    argument path applies (typing a NamedTuple from Python costs about 20 µs a call)."""
+    builtin_terms(kind, par, q, dq, M, cq, g, work)
 
 
 @jit

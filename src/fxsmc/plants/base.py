@@ -13,7 +13,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ._dispatch import PlantData, evaluate_forward, evaluate_terms, no_terms
+from ._dispatch import PlantData, evaluate_builtin_terms, evaluate_forward, no_terms
 
 
 class Plant(ABC):
@@ -36,6 +36,12 @@ class Plant(ABC):
         """The plant as the compiled loop takes it."""
         return PlantData(self.kind, np.ascontiguousarray(self.params(), dtype=float), no_terms())
 
+    def terms_function(self):
+        """``f(q, dq, M, cq, g, work)`` filling M, C q̇ and G in place: the allocation-free call
+        behind :meth:`terms` (the real-time controller calls it every period)."""
+        kind, par = self.kind, np.ascontiguousarray(self.params(), dtype=float)
+        return lambda q, dq, M, cq, g, work: evaluate_builtin_terms(kind, par, q, dq, M, cq, g, work)
+
     def coriolis_matrix(self, q, dq) -> np.ndarray:
         """C(q, q̇) in the model's own factorisation (eq. 68 for the two-link arm)."""
         raise NotImplementedError(f"{type(self).__name__} provides C(q, q̇) q̇ only (see coriolis)")
@@ -55,7 +61,7 @@ class Plant(ABC):
         M = np.empty((self.n, self.n))
         cq = np.empty(self.n)
         g = np.empty(self.n)
-        evaluate_terms(self.compiled(), q, dq, M, cq, g, np.zeros(max(self.workspace_size(), 1)))
+        self.terms_function()(q, dq, M, cq, g, np.zeros(max(self.workspace_size(), 1)))
         return M, cq, g
 
     def mass_matrix(self, q) -> np.ndarray:

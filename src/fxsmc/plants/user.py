@@ -47,5 +47,9 @@ class UserPlant(Plant):
     def workspace_size(self) -> int:
         return max(int(self.work_size), 1)
 
+    def terms_function(self):
+        par, fn = self.parameters, self.terms_kernel
+        return lambda q, dq, M, cq, g, work: fn(par, q, dq, M, cq, g, work)
+
     def compiled(self) -> PlantData:
         return PlantData(self.kind, self.parameters, self._compiled)

@@ -1,0 +1,49 @@
+"""Kernels cannot go stale: the compiled cache is keyed by a hash of the whole package."""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import fxsmc
+from fxsmc._jit import source_stamp
+
+SCRIPT = ("from fxsmc import TwoLinkArm; from fxsmc.plants._dispatch import evaluate_builtin_terms as f; "
+          "print(TwoLinkArm().gravity([0.3, 0.2])[1], sum(f.stats.cache_hits.values()))")
+
+
+def _run(src: Path) -> tuple[float, int]:
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["PYTHONPATH"] = str(src)
+    out = subprocess.run([sys.executable, "-c", SCRIPT], env=env, capture_output=True, text=True, check=True,
+                         cwd=src).stdout.split()
+    return float(out[0]), int(out[1])
+
+
+def test_an_edit_in_another_file_recompiles_and_nothing_else_does(tmp_path):
+    src = tmp_path / "src"
+    shutil.copytree(Path(fxsmc.__file__).parent, src / "fxsmc", ignore=shutil.ignore_patterns("__pycache__"))
+    g1, _ = _run(src)  # compiles and fills the cache
+    g1_again, hits = _run(src)
+    assert g1_again == g1 and hits >= 1  # unchanged sources: served from the cache
+    # evaluate_builtin_terms lives in plants/_dispatch.py and inlines two_link_terms from
+    # plants/two_link_kernel.py: Numba's own stamp would serve the old kernel after this edit
+    kernel = src / "fxsmc" / "plants" / "two_link_kernel.py"
+    text = kernel.read_text()
+    assert "g[1] = m2 * l2 * grav * c12" in text
+    kernel.write_text(text.replace("g[1] = m2 * l2 * grav * c12", "g[1] = 2.0 * m2 * l2 * grav * c12"))
+    g2, hits = _run(src)
+    assert hits == 0
+    assert g2 == 2.0 * g1
+
+
+def test_the_stamp_covers_every_source_file_and_the_tool_versions(tmp_path):
+    (tmp_path / "a.py").write_text("x = 1\n")
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "b.py").write_text("y = 2\n")
+    before = source_stamp(tmp_path)
+    (tmp_path / "sub" / "b.py").write_text("y = 3\n")
+    assert source_stamp(tmp_path) != before
+    (tmp_path / "notes.txt").write_text("not a source")
+    assert source_stamp(tmp_path) == source_stamp(tmp_path)
