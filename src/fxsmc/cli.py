@@ -114,5 +114,23 @@ def bound(
     typer.echo(f"T_r = {b.T_r:.6g} s, T_s = {b.T_s:.6g} s, T_max = {b.T_max:.6g} s")
 
 
+@app.command("export-c")
+def export_c_command(
+    scenario: Path = typer.Argument(..., help="scenario TOML file"),
+    out: Path = typer.Option(..., "--out", help="output folder"),
+    precision: str = typer.Option("double", "--precision", help="double or float"),
+    prefix: str = typer.Option("fxsmc", "--prefix", help="C prefix of the public names: PREFIX_control, PREFIX_N"),
+) -> None:
+    """Write the scenario's law as C99 (PREFIX_law.h, PREFIX_law.c) and example_loop.c into OUT."""
+    from .export import export_c
+
+    try:
+        files = export_c(scenario, out, precision=precision, prefix=prefix)
+    except ValueError as exc:
+        console.print(f"[red]error:[/red] {exc}")
+        raise typer.Exit(2) from None
+    console.print(f"wrote {', '.join(f.name for f in files)} into {out}")
+
+
 def main() -> None:  # pragma: no cover
     app()

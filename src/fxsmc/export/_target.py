@@ -1,0 +1,83 @@
+"""The C target of an export: the real type, its literals and its math functions.
+
+``--precision double`` writes ``double`` and ``sqrt``; ``--precision float`` writes ``float``,
+literals with the ``f`` suffix and ``sqrtf``. Constants are computed in Python in double and
+written with 17 significant digits (a double round-trips exactly; a float literal is rounded
+once by the compiler).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+PRECISIONS = ("double", "float")
+MATH_FUNCTIONS = ("sqrt", "pow", "fabs", "exp", "log", "sin", "cos")
+
+#: C99 keywords (and the names of <math.h> macros a prefix would shadow)
+_RESERVED = set("""auto break case char const continue default do double else enum extern float for goto if
+inline int long register restrict return short signed sizeof static struct switch typedef union unsigned
+void volatile while _Bool _Complex _Imaginary""".split())
+_IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
+
+
+class ExportError(ValueError):
+    """The scenario cannot be exported as asked; the message names the option or key."""
+
+
+def check_prefix(prefix: str) -> str:
+    """A prefix must be a C identifier that is not a keyword and not reserved (no leading '_')."""
+    if not isinstance(prefix, str) or not _IDENTIFIER.match(prefix) or prefix in _RESERVED:
+        raise ExportError(f"--prefix must be a C identifier (a letter, then letters, digits or '_'; "
+                          f"not a C keyword), got {prefix!r}")
+    return prefix
+
+
+@dataclass(frozen=True)
+class Target:
+    """Precision and naming of one export."""
+
+    precision: str = "double"
+    prefix: str = "fxsmc"
+
+    def __post_init__(self):
+        if self.precision not in PRECISIONS:
+            raise ExportError(f"--precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
+        check_prefix(self.prefix)
+
+    @property
+    def real(self) -> str:
+        return self.precision
+
+    @property
+    def macro(self) -> str:
+        """Prefix of the public macros: the prefix in capitals (fxsmc -> FXSMC_N)."""
+        return self.prefix.upper()
+
+    def lit(self, x: float) -> str:
+        """A C literal of the real type for the Python float ``x`` (finite)."""
+        x = float(x)
+        if not math.isfinite(x):
+            raise ExportError(f"cannot write the non-finite constant {x} as C")
+        text = repr(x)  # shortest string that round-trips the double
+        if "e" not in text and "." not in text:
+            text += ".0"
+        return text + ("f" if self.precision == "float" else "")
+
+    def array(self, values) -> str:
+        return "{" + ", ".join(self.lit(v) for v in values) + "}"
+
+    def math_wrappers(self) -> str:
+        """``fx_sqrt`` etc.: one name for each math function in either precision (inlined away)."""
+        suffix = "f" if self.precision == "float" else ""
+        lines = []
+        for name in MATH_FUNCTIONS:
+            args = "real x, real y" if name == "pow" else "real x"
+            call = "x, y" if name == "pow" else "x"
+            lines.append(f"static inline real fx_{name}({args}) {{ return {name}{suffix}({call}); }}")
+        return "\n".join(lines)
+
+    def literal_macro(self) -> str:
+        """``R(0.5)``: a literal of the real type inside the fixed C text."""
+        return "#define R(x) x##f" if self.precision == "float" else "#define R(x) x"
