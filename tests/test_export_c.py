@@ -333,3 +333,16 @@ def test_export_into_an_existing_folder_keeps_other_files(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["example_loop.c", "fxsmc_law.c", "fxsmc_law.h", "notes.txt"]
     assert (out / "notes.txt").read_text() == "mine" and "fxsmc_control" in (out / "fxsmc_law.c").read_text()
     assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no temporary folder left
+
+
+def test_output_set_moves_nothing_when_the_writer_fails(tmp_path):
+    from fxsmc._io import output_set
+
+    with pytest.raises(RuntimeError):
+        with output_set(tmp_path / "out") as tmp:
+            (tmp / "half.c").write_text("int x;")
+            raise RuntimeError("interrupted")
+    assert list(tmp_path.iterdir()) == []
+    with output_set(tmp_path / "out") as tmp:
+        (tmp / "whole.c").write_text("int x;")
+    assert [p.name for p in tmp_path.iterdir()] == ["out"] and (tmp_path / "out" / "whole.c").exists()

@@ -43,6 +43,11 @@ def _nominal(c) -> str:
     return text
 
 
+def _gamma(c) -> float:
+    """γ = (m2 - m1)/(m2 + m1) of eq. (35)."""
+    return (c.m2 - c.m1) / (c.m2 + c.m1)
+
+
 def _m0_constant(c) -> dict:
     return {"M0_scalar": 2.0 / (c.m1 + c.m2)} if getattr(c, "M0", "nominal") == "scalar" else {}
 
@@ -51,7 +56,7 @@ def fixed_time_smc(c, t: Target) -> tuple[str, str]:
     """FCFSMC, eqs. (30)-(35) with the boundary layer (67) on the FCFSM surface (25); or Fixed
     TSMC, eq. (70), on the Fixed TSM surface (27) (no b1 term unless ``include_b1``)."""
     fixed = isinstance(c, FixedTSMC)
-    scalars = dict(p=c.p, q=c.q, r=c.r, k=c.k, b0=c.b0, b2=c.b2, gamma=c.gamma, s0=c.s0, **_m0_constant(c))
+    scalars = dict(p=c.p, q=c.q, r=c.r, k=c.k, b0=c.b0, b2=c.b2, gamma=_gamma(c), s0=c.s0, **_m0_constant(c))
     if fixed:
         scalars.update(delta1=c.delta1, chord=c.delta1 ** (c.p - 1.0), b1=c.b1 if c.include_b1 else 0.0)
         surface = ("        const real sp = fx_fixed_tsm(e, c_p, c_delta1, c_chord);  /* eq. (26) */\n"
@@ -98,7 +103,7 @@ def sfsmc(c: SFSMC, t: Target) -> tuple[str, str]:
     """SFSMC, eq. (71), on the SFSM surface (29) with the corrected s2 of eq. (28)."""
     A, B = sfsm_coefficients(c.delta2)
     scalars = dict(delta2=c.delta2, A=A, B=B, ln_delta2=math.log(c.delta2), beta=c.beta, v1=c.v1, v2=c.v2,
-                   b0=c.b0, b1=c.b1, gamma=c.gamma, slope_factor=c.beta if c.eta_slope == "exact" else 1.0,
+                   b0=c.b0, b1=c.b1, gamma=_gamma(c), slope_factor=c.beta if c.eta_slope == "exact" else 1.0,
                    **_m0_constant(c))
     if c.switching == "sign":
         switching = ("    for (i = 0; i < N; ++i)  /* sgn(s2) as printed */\n"
