@@ -20,7 +20,7 @@ from fxsmc.functions import fixed_tsm, s_p, sfsm, sig
 from fxsmc.scenario import build
 
 CC = shutil.which("gcc") or shutil.which("cc")
-pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler (gcc or cc) on PATH to build the exported C")
+needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler (gcc or cc) on PATH to build the exported C")
 CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 # with --precision float, any double arithmetic left in the law is an error
 FLOAT_FLAGS = ["-Wdouble-promotion", "-Wfloat-conversion"]
@@ -150,6 +150,7 @@ def relative_error(tau, ref):
     return np.max(np.abs(tau - ref), axis=1) / np.where(scale > 0, scale, 1.0)
 
 
+@needs_cc
 @pytest.mark.parametrize("name", VARIANTS)
 def test_double_export_agrees_with_the_python_law(laws, name, rng):
     law = laws[name, "double"]
@@ -162,6 +163,7 @@ def test_double_export_agrees_with_the_python_law(laws, name, rng):
     assert err.max() <= 1e-12, f"{name}: max relative error {err.max():.3g} at state {err.argmax()}"
 
 
+@needs_cc
 @pytest.mark.parametrize("name", VARIANTS)
 def test_float_export_error_is_bounded(laws, name, rng):
     """Inputs rounded to float first, so that the error measured is the law's float arithmetic.
@@ -187,6 +189,7 @@ def test_float_export_error_is_bounded(laws, name, rng):
         assert singular.max() < 1e-2
 
 
+@needs_cc
 def test_float_export_has_no_double(laws):
     for name in VARIANTS:
         for file in ("fxsmc_law.h", "fxsmc_law.c"):
@@ -195,6 +198,7 @@ def test_float_export_has_no_double(laws):
             assert "sqrtf(" in code or file.endswith(".h")
 
 
+@needs_cc
 def test_non_finite_input_gives_the_code_and_a_finite_safe_torque(laws):
     law = laws["fcfsmc-saturated", "double"]
     nominal = law.scenario.controller.model
@@ -217,6 +221,7 @@ def test_non_finite_input_gives_the_code_and_a_finite_safe_torque(laws):
     assert code[0] == 2 and np.allclose(tau[0], nominal.gravity(q[0]), rtol=1e-6)
 
 
+@needs_cc
 def test_saturation_reaches_the_limit(laws, rng):
     law = laws["fcfsmc-saturated", "double"]
     tau, _ = law(0.0, *states(law.scenario.controller, rng, 2000))
@@ -248,9 +253,13 @@ EXAMPLE_SCENARIOS = {
     "paper-disturbed-sfsmc": {"controller": {"type": "sfsmc"}, "disturbance": {"type": "paper"},
                               "simulation": {"t_final": 2.5, "integrator": "euler", "settling_threshold": 1e-3}},
     "experiment": experiment_scenario(),
+    "constant-scalar-1ms": {"controller": {"type": "fcfsmc", "M0": "scalar"}, "reference": {"type": "constant", "value": [1.0, 1.2]},
+                            "simulation": {"t_final": 3.0, "dt": 1e-4, "control_period": 1e-3, "q0": [0.5, 0.5],
+                                           "torque_limit": 200.0}},
 }
 
 
+@needs_cc
 @pytest.mark.parametrize("name", EXAMPLE_SCENARIOS)
 def test_example_loop_settles_like_simulate(name, tmp_path):
     """Same loop, same arithmetic: the settling times agree to one sample (a rounding
@@ -268,6 +277,7 @@ def test_example_loop_settles_like_simulate(name, tmp_path):
     assert q_final == pytest.approx(result.q[-1], abs=1e-9)
 
 
+@needs_cc
 def test_example_loop_in_float_settles_close_to_double(tmp_path):
     scenario = build(EXAMPLE_SCENARIOS["paper"])
     settle_d, _ = run_example(scenario, tmp_path / "d")
@@ -275,6 +285,7 @@ def test_example_loop_in_float_settles_close_to_double(tmp_path):
     assert settle_f == pytest.approx(settle_d, rel=1e-2)
 
 
+@needs_cc
 def test_prefix_renames_public_names_and_files(tmp_path):
     export_c(EXAMPLE, tmp_path / "out", prefix="arm1")
     files = sorted(p.name for p in (tmp_path / "out").iterdir())
@@ -284,6 +295,15 @@ def test_prefix_renames_public_names_and_files(tmp_path):
     exe = compile_c([tmp_path / "out" / "example_loop.c", tmp_path / "out" / "arm1_law.c"], tmp_path / "ex")
     symbols = subprocess.run(["nm", str(exe)], capture_output=True, text=True).stdout
     assert re.search(r"\bT arm1_control\b", symbols) and "fxsmc_control" not in symbols
+    # two laws, two prefixes, two precisions: one program
+    export_c(EXAMPLE, tmp_path / "out", prefix="arm2", precision="float")
+    (tmp_path / "out" / "both.c").write_text(
+        '#include "arm1_law.h"\n#include "arm2_law.h"\n'
+        "int main(void) { double q[ARM1_N] = {1.0, 1.5}, z[ARM1_N] = {0}, a[ARM1_N]; float qf[ARM2_N] = {1.0f, 1.5f},"
+        " zf[ARM2_N] = {0}, b[ARM2_N];\n  return arm1_control(0.0, q, z, z, z, z, a) != ARM1_OK"
+        " || arm2_control(0.0f, qf, zf, zf, zf, zf, b) != ARM2_OK; }\n")
+    both = compile_c([tmp_path / "out" / f for f in ("both.c", "arm1_law.c", "arm2_law.c")], tmp_path / "both")
+    assert subprocess.run([str(both)]).returncode == 0
 
 
 def test_default_export_has_the_pinned_interface(tmp_path):

@@ -2,8 +2,8 @@
 
 ``--precision double`` writes ``double`` and ``sqrt``; ``--precision float`` writes ``float``,
 literals with the ``f`` suffix and ``sqrtf``. Constants are computed in Python in double and
-written with 17 significant digits (a double round-trips exactly; a float literal is rounded
-once by the compiler).
+written as the shortest decimal that reads back as the same double (``repr``); a float
+literal is then rounded once, by the compiler.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 PRECISIONS = ("double", "float")
 MATH_FUNCTIONS = ("sqrt", "pow", "fabs", "exp", "log", "sin", "cos")
 
-#: C99 keywords (and the names of <math.h> macros a prefix would shadow)
+#: C99 keywords
 _RESERVED = set("""auto break case char const continue default do double else enum extern float for goto if
 inline int long register restrict return short signed sizeof static struct switch typedef union unsigned
 void volatile while _Bool _Complex _Imaginary""".split())
