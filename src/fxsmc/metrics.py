@@ -10,6 +10,8 @@ output), and :func:`metrics_from_samples` applies it to arrays.
 * MAE: mean of |e_i| over samples and joints (also per joint)
 * energy, eq. (74): ``energy_integral`` = ∫ τᵀτ dt, and ``energy_sum`` = Σ_k τ_kᵀτ_k without
   the factor dt, the reading that fits Table 3's magnitudes (paper-notes item 13)
+* beyond the paper: the fraction of control periods at the torque limit, and the chattering,
+  the mean |Δτ_i| per control period after convergence (null if joint i never settles)
 """
 
 from __future__ import annotations
@@ -22,10 +24,11 @@ from ._jit import inline_kernel, kernel
 from ._layout import Layout
 
 # accumulator layout: per-joint blocks of n (block b, joint i at b*n + i), then the scalars
-ACCUMULATOR_BLOCKS = Layout("settle", "tmin", "tmax", "tv", "abs_e", "jump", "jump_t", "sat", "prev")
+ACCUMULATOR_BLOCKS = Layout("settle", "tmin", "tmax", "tv", "abs_e", "jump", "jump_t", "sat", "prev",
+                            "chatter_sum", "chatter_count", "chatter_prev")
 ACCUMULATOR_SCALARS = Layout("energy_sum", "energy_int", "count", "ctrl_count", "last_t")
 B, S = ACCUMULATOR_BLOCKS.index, ACCUMULATOR_SCALARS.index
-(SETTLE, TMIN, TMAX, TV, ABS_E, JUMP, JUMP_T, SAT, PREV) = B
+(SETTLE, TMIN, TMAX, TV, ABS_E, JUMP, JUMP_T, SAT, PREV, CHAT_SUM, CHAT_COUNT, CHAT_PREV) = B
 N_BLOCKS = ACCUMULATOR_BLOCKS.size
 (ENERGY_SUM, ENERGY_INT, COUNT, CTRL_COUNT, LAST_T) = S
 N_SCALARS = ACCUMULATOR_SCALARS.size
@@ -71,13 +74,25 @@ def metrics_update(acc, t, e, tau, dt_next, threshold):
 
 
 @inline_kernel
-def saturation_update(acc, tau_cmd, tau_max):
-    """Count one control period, and the joints whose command reached the torque limit."""
+def control_update(acc, tau_cmd, tau, tau_max, e, threshold):
+    """Add one control instant: the joints whose command reached the torque limit, and the
+    chattering, the change |Δτ_i| of the applied torque from the previous control instant,
+    summed since the last instant at which |e_i| was not below the threshold (so its mean is
+    the chattering per control period after convergence)."""
     n = tau_cmd.shape[0]
+    base = N_BLOCKS * n
+    first = acc[base + CTRL_COUNT] == 0.0
     for i in range(n):
         if abs(tau_cmd[i]) >= tau_max[i]:
             acc[SAT * n + i] += 1.0
-    acc[N_BLOCKS * n + CTRL_COUNT] += 1.0
+        if not abs(e[i]) < threshold:
+            acc[CHAT_SUM * n + i] = 0.0
+            acc[CHAT_COUNT * n + i] = 0.0
+        elif not first:
+            acc[CHAT_SUM * n + i] += abs(tau[i] - acc[CHAT_PREV * n + i])
+            acc[CHAT_COUNT * n + i] += 1.0
+        acc[CHAT_PREV * n + i] = tau[i]
+    acc[base + CTRL_COUNT] += 1.0
 
 
 def _opt(x: float) -> float | None:
@@ -102,6 +117,7 @@ class Metrics:
     saturated_fraction: list
     samples: int
     settling_threshold: float
+    chattering: list | None = None
 
     @classmethod
     def from_accumulator(cls, acc: np.ndarray, n: int, threshold: float) -> "Metrics":
@@ -127,6 +143,7 @@ class Metrics:
             saturated_fraction=(block(SAT) / ctrl).tolist() if ctrl > 0 else [0.0] * n,
             samples=count,
             settling_threshold=threshold,
+            chattering=[float(a / c) if c > 0 else None for a, c in zip(block(CHAT_SUM), block(CHAT_COUNT))],
         )
 
     def to_dict(self) -> dict:

@@ -109,6 +109,10 @@ class Signal:
     def compiled(self) -> SignalData:
         return SignalData(int(self.kind), np.ascontiguousarray(self.pack(), dtype=float))
 
+    def scaled(self, factor: float) -> "Signal":
+        """The signal times ``factor`` (the batch engine's per-run disturbance amplitude)."""
+        raise NotImplementedError(f"{type(self).__name__} cannot be scaled")
+
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """y(t), ẏ(t), ÿ(t)."""
         y, dy, ddy = np.empty(self.n), np.empty(self.n), np.empty(self.n)
@@ -148,6 +152,10 @@ class SeriesSignal(Signal):
     def n(self) -> int:  # type: ignore[override]
         return len(self.offset)
 
+    def scaled(self, factor: float) -> "SeriesSignal":
+        return SeriesSignal(tuple(factor * c for c in self.offset),
+                            tuple(Term(t.channel, t.shape, factor * t.amplitude, t.rate, t.phase) for t in self.terms))
+
     def pack(self) -> np.ndarray:
         rows = [TERM.pack(channel=t.channel, shape=TERM_EXP if t.shape == "exp" else TERM_SIN, amplitude=t.amplitude,
                           rate=t.rate, phase=t.phase) for t in self.terms]
@@ -177,6 +185,9 @@ class TabulatedSignal(Signal):
     @property
     def n(self) -> int:  # type: ignore[override]
         return self.values.shape[1]
+
+    def scaled(self, factor: float) -> "TabulatedSignal":
+        return TabulatedSignal(self.t0, self.h, factor * self.values)
 
     def pack(self) -> np.ndarray:
         return np.concatenate([TABLE_HEADER.pack(channels=self.n, samples=self.values.shape[0], t0=self.t0, h=self.h),
@@ -221,6 +232,9 @@ class ZeroSignal(Signal):
     @property
     def n(self) -> int:  # type: ignore[override]
         return self.channels
+
+    def scaled(self, factor: float) -> "ZeroSignal":
+        return self
 
     def pack(self) -> np.ndarray:
         return np.zeros(1)

@@ -29,7 +29,7 @@ from .._jit import inline_kernel, kernel
 from .._kinds import (INTEGRATOR_EULER, SIGNAL_ZERO, STATUS_LAW_FAILED, STATUS_LIMIT, STATUS_MAX_STEPS,
                       STATUS_NONFINITE, STATUS_OK, STATUS_REFERENCE_NONFINITE, STATUS_SINGULAR,
                       STATUS_TORQUE_NONFINITE, VELOCITY_TRUE)
-from ..metrics import metrics_update, saturation_update
+from ..metrics import control_update, metrics_update
 from ..plants._dispatch import plant_forward, plant_terms
 from ..plugins import IN, OUT
 from ..signals import signal_eval
@@ -163,7 +163,9 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
             status = _control(sys_, t, ws)
             if status != STATUS_OK:
                 return status, k
-            saturation_update(acc, ws.y_law[OUT.tau], tau_max)
+            for i in range(n):
+                e[i] = q[i] - ws.x_law[IN.q_d, i]
+            control_update(acc, ws.y_law[OUT.tau], held_tau, tau_max, e, threshold)
         for i in range(n):
             e[i] = q[i] - ws.x_law[IN.q_d, i]
         metrics_update(acc, t, e, held_tau, dt if k < n_steps else 0.0, threshold)
@@ -281,7 +283,7 @@ def run_dopri5(sys_, cfg, x, ws, acc, out, K, stage, counters):
     for i in range(n):
         e[i] = x[0, i] - ws.x_law[IN.q_d, i]
     metrics_update(acc, t0, e, ws.held[HD.tau], grid if n_samples > 1 else 0.0, threshold)
-    saturation_update(acc, ws.y_law[OUT.tau], tau_max)
+    control_update(acc, ws.y_law[OUT.tau], ws.held[HD.tau], tau_max, e, threshold)
     _record(out, 0, t0, x[0], x[1], ws)
     j = 1
     # initial step: a small fraction of the scale of the solution (Hairer's heuristic, simplified)
@@ -356,9 +358,9 @@ def run_dopri5(sys_, cfg, x, ws, acc, out, K, stage, counters):
                 status = _control(sys_, tj, ws)
                 if status != STATUS_OK:
                     return status, j
-                saturation_update(acc, ws.y_law[OUT.tau], tau_max)
                 for i in range(n):
                     e[i] = yi[0, i] - ws.x_law[IN.q_d, i]
+                control_update(acc, ws.y_law[OUT.tau], ws.held[HD.tau], tau_max, e, threshold)
                 metrics_update(acc, tj, e, ws.held[HD.tau], grid if j + 1 < n_samples else 0.0, threshold)
                 if j % keep == 0:
                     _record(out, j // keep, tj, yi[0], yi[1], ws)

@@ -12,7 +12,8 @@ import numpy as np
 from .._layout import Layout, Rows
 from ..controllers.base import LawData
 from ..plants._dispatch import PlantData
-from ..plugins import LAW_INPUT, LAW_OUTPUT, law_scratch_shape
+from .._jit import jit
+from ..plugins import LAW_INPUT, LAW_OUTPUT, LAW_SCRATCH_VECTORS
 from ..signals import SignalData
 
 #: what the loop holds between control instants: the applied (saturated) torque and the
@@ -76,11 +77,14 @@ class Workspace(NamedTuple):
     tmp: np.ndarray  # (8, n) stage states and errors
 
 
-def new_workspace(n: int, model_work: int, plant_work: int) -> Workspace:
+_IN_ROWS, _OUT_ROWS, _HELD_ROWS, _W_VECTORS = LAW_INPUT.size, LAW_OUTPUT.size, HELD.size, LAW_SCRATCH_VECTORS
+
+
+@jit
+def new_workspace(n, model_work, plant_work):
+    """Every buffer of one run (compiled, so the batch engine allocates one per run in parallel)."""
     return Workspace(
-        x_law=np.zeros((LAW_INPUT.size, n)), M0=np.zeros((n, n)), y_law=np.zeros((LAW_OUTPUT.size, n)),
-        W=np.zeros(law_scratch_shape(n)), held=np.zeros((HELD.size, n)),
-        model_work=np.zeros(max(model_work, 1)), plant_work=np.zeros(max(plant_work, 1)),
-        M=np.zeros((n, n)), L=np.zeros((n, n)), v=np.zeros((6, n)), kq=np.zeros((7, n)), kv=np.zeros((7, n)),
-        tmp=np.zeros((8, n)),
+        np.zeros((_IN_ROWS, n)), np.zeros((n, n)), np.zeros((_OUT_ROWS, n)), np.zeros((_W_VECTORS + 2 * n, n)),
+        np.zeros((_HELD_ROWS, n)), np.zeros(max(model_work, 1)), np.zeros(max(plant_work, 1)),
+        np.zeros((n, n)), np.zeros((n, n)), np.zeros((6, n)), np.zeros((7, n)), np.zeros((7, n)), np.zeros((8, n)),
     )

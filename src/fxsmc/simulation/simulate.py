@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
@@ -34,6 +35,93 @@ _STATUS = {
     STATUS_TORQUE_NONFINITE: ("diverged", "the control law returned a non-finite torque"),
     STATUS_REFERENCE_NONFINITE: ("failed", "the reference q_d(t) or its derivatives are not finite"),
 }
+
+
+class PreparedRun(NamedTuple):
+    """A validated, packed closed loop: what ``simulate`` and ``simulate_batch`` run."""
+
+    system: System
+    cfg: Config
+    x0: np.ndarray  # (2, n)
+    n_samples: int
+    disturbance: Signal
+    info: dict
+
+
+def prepare_run(
+    plant: Plant,
+    controller: Controller,
+    reference: Signal | None = None,
+    disturbance: Signal | None = None,
+    *,
+    q0,
+    dq0=None,
+    t_final: float = 5.0,
+    dt: float = 1e-5,
+    integrator: str = "rk4",
+    control_period: float | None = None,
+    torque_limit=None,
+    sensor: Sensor | None = None,
+    settling_threshold: float = 1e-4,
+    keep_every: int = 1,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    max_steps: int = 2_000_000,
+    divergence_limit: float = 1e6,
+    t0: float = 0.0,
+) -> PreparedRun:
+    """Validate a run's arguments (the parameters of :func:`simulate`) and pack them."""
+    n = plant.n
+    reference = paper_reference() if reference is None else reference
+    disturbance = no_disturbance(n) if disturbance is None else disturbance
+    for what, obj in (("controller model", controller.model), ("reference", reference), ("disturbance", disturbance)):
+        if obj.n != n:
+            raise ParameterError(f"{what} has {obj.n} channels but the plant has {n} joints")
+    q0 = _vector("q0", q0, n)
+    dq0 = np.zeros(n) if dq0 is None else _vector("dq0", dq0, n)
+    check_greater("dt", dt, 0.0, "simulation step")
+    check_greater("t_final", t_final - t0, 0.0, "simulation horizon t_final - t0")
+    check_choice("integrator", integrator, tuple(INTEGRATORS), "simulation")
+    check_greater("settling_threshold", settling_threshold, 0.0, "Table 3")
+    if not (isinstance(keep_every, (int, np.integer)) and keep_every >= 1):
+        raise ParameterError(f"keep_every must be an integer >= 1, got {keep_every!r}")
+    sensor = Sensor() if sensor is None else sensor
+    if torque_limit is None:
+        tau_max = np.full(n, np.inf)
+    else:  # a scalar limit applies to every joint
+        tau_max = _vector("torque_limit", np.full(n, torque_limit) if np.ndim(torque_limit) == 0 else torque_limit, n)
+    if np.any(tau_max <= 0):
+        raise ParameterError(f"torque_limit must be > 0 on every joint, got {tau_max.tolist()}")
+    period = dt if control_period is None else float(control_period)
+    ctrl_every = int(round(period / dt))
+    if ctrl_every < 1 or abs(ctrl_every * dt - period) > 1e-9 * max(period, dt):
+        raise ParameterError(f"control_period must be a positive multiple of dt = {dt:g} s, got {period:g} s")
+
+    if integrator == "dopri5":
+        if not controller.is_continuous:
+            raise ParameterError(
+                f"integrator 'dopri5' needs a continuous law; {controller.name} as configured is discontinuous "
+                "(give it a boundary layer s0 > 0, or use 'rk4'/'euler')"
+            )
+        if ctrl_every != 1 or not sensor.is_ideal:
+            raise ParameterError("integrator 'dopri5' runs the law in continuous time: it takes neither a control_period nor a sensor model")
+        if controller.state_size > 0:
+            raise ParameterError(f"integrator 'dopri5' cannot run {controller.name}: a law with state needs a fixed step "
+                                 "(the adaptive integrator evaluates the law at stages it may reject); use 'rk4'")
+
+    system = System(plant.compiled(), controller.model.compiled(), controller.compiled(), reference.compiled(),
+                    disturbance.compiled(), np.ascontiguousarray(tau_max, dtype=float))
+    cfg = Config(
+        t0=float(t0), dt=float(dt), ctrl_every=int(ctrl_every), quantum=float(sensor.quantum),
+        velocity=VELOCITY_DIFFERENCE if sensor.velocity == "difference" else VELOCITY_TRUE,
+        velocity_alpha=float(sensor.filter_alpha(period)), threshold=float(settling_threshold),
+        divergence_limit=float(divergence_limit), keep_every=int(keep_every), integrator=INTEGRATORS[integrator],
+        rtol=float(rtol), atol=float(atol), t_final=float(t_final), max_steps=int(max_steps),
+    )
+    n_samples = int(math.floor((t_final - t0) / dt + 1e-9)) + 1
+    info = dict(integrator=integrator, dt=dt, control_period=period, t0=t0, t_final=t_final, n=n,
+                controller=controller.name, keep_every=keep_every)
+    return PreparedRun(system, cfg, np.ascontiguousarray(np.stack([q0, dq0])), n_samples, disturbance, info)
 
 
 def simulate(
@@ -82,60 +170,16 @@ def simulate(
     raise_on_divergence : raise :class:`SimulationDiverged` (carrying the partial result)
         instead of returning it with ``status="diverged"``.
     """
+    run = prepare_run(plant, controller, reference, disturbance, q0=q0, dq0=dq0, t_final=t_final, dt=dt,
+                      integrator=integrator, control_period=control_period, torque_limit=torque_limit, sensor=sensor,
+                      settling_threshold=settling_threshold, keep_every=keep_every, rtol=rtol, atol=atol,
+                      max_steps=max_steps, divergence_limit=divergence_limit, t0=t0)
+    system, cfg, x, n_samples = run.system, run.cfg, run.x0.copy(), run.n_samples
     n = plant.n
-    reference = paper_reference() if reference is None else reference
-    disturbance = no_disturbance(n) if disturbance is None else disturbance
-    for what, obj in (("controller model", controller.model), ("reference", reference), ("disturbance", disturbance)):
-        if obj.n != n:
-            raise ParameterError(f"{what} has {obj.n} channels but the plant has {n} joints")
-    q0 = _vector("q0", q0, n)
-    dq0 = np.zeros(n) if dq0 is None else _vector("dq0", dq0, n)
-    check_greater("dt", dt, 0.0, "simulation step")
-    check_greater("t_final", t_final - t0, 0.0, "simulation horizon t_final - t0")
-    check_choice("integrator", integrator, tuple(INTEGRATORS), "simulation")
-    check_greater("settling_threshold", settling_threshold, 0.0, "Table 3")
-    if not (isinstance(keep_every, (int, np.integer)) and keep_every >= 1):
-        raise ParameterError(f"keep_every must be an integer >= 1, got {keep_every!r}")
-    sensor = Sensor() if sensor is None else sensor
-    if torque_limit is None:
-        tau_max = np.full(n, np.inf)
-    else:  # a scalar limit applies to every joint
-        tau_max = _vector("torque_limit", np.full(n, torque_limit) if np.ndim(torque_limit) == 0 else torque_limit, n)
-    if np.any(tau_max <= 0):
-        raise ParameterError(f"torque_limit must be > 0 on every joint, got {tau_max.tolist()}")
-    period = dt if control_period is None else float(control_period)
-    ctrl_every = int(round(period / dt))
-    if ctrl_every < 1 or abs(ctrl_every * dt - period) > 1e-9 * max(period, dt):
-        raise ParameterError(f"control_period must be a positive multiple of dt = {dt:g} s, got {period:g} s")
-
-    if integrator == "dopri5":
-        if not controller.is_continuous:
-            raise ParameterError(
-                f"integrator 'dopri5' needs a continuous law; {controller.name} as configured is discontinuous "
-                "(give it a boundary layer s0 > 0, or use 'rk4'/'euler')"
-            )
-        if ctrl_every != 1 or not sensor.is_ideal:
-            raise ParameterError("integrator 'dopri5' runs the law in continuous time: it takes neither a control_period nor a sensor model")
-        if controller.state_size > 0:
-            raise ParameterError(f"integrator 'dopri5' cannot run {controller.name}: a law with state needs a fixed step "
-                                 "(the adaptive integrator evaluates the law at stages it may reject); use 'rk4'")
-
-    system = System(plant.compiled(), controller.model.compiled(), controller.compiled(), reference.compiled(),
-                    disturbance.compiled(), np.ascontiguousarray(tau_max, dtype=float))
-    cfg = Config(
-        t0=float(t0), dt=float(dt), ctrl_every=int(ctrl_every), quantum=float(sensor.quantum),
-        velocity=VELOCITY_DIFFERENCE if sensor.velocity == "difference" else VELOCITY_TRUE,
-        velocity_alpha=float(sensor.filter_alpha(period)), threshold=float(settling_threshold),
-        divergence_limit=float(divergence_limit), keep_every=int(keep_every), integrator=INTEGRATORS[integrator],
-        rtol=float(rtol), atol=float(atol), t_final=float(t_final), max_steps=int(max_steps),
-    )
-    x = np.ascontiguousarray(np.stack([q0, dq0]))
     ws = new_workspace(n, controller.model.workspace_size(), plant.workspace_size())
     acc = new_accumulator(n)
-    n_samples = int(math.floor((t_final - t0) / dt + 1e-9)) + 1
     out = np.zeros((n_samples // keep_every + 1, record_width(n)))
-    info = dict(integrator=integrator, dt=dt, control_period=period, t0=t0, t_final=t_final, n=n,
-                controller=controller.name, keep_every=keep_every)
+    info = dict(run.info)
     start = time.perf_counter()
     if integrator == "dopri5":
         counters = np.zeros(4, dtype=np.int64)
@@ -163,7 +207,7 @@ def simulate(
     status, why = _STATUS[int(code)]
     t_stop = t0 + (done - 1) * dt if done > 0 else t0
     message = "" if status == "ok" else f"simulation {status} at t = {t_stop:.6g} s: {why} (last good sample kept)"
-    result = _result(out[:kept], n, Metrics.from_accumulator(acc, n, settling_threshold), status, message, info)
+    result = result_from_record(out[:kept], n, Metrics.from_accumulator(acc, n, settling_threshold), status, message, info)
     if status != "ok" and raise_on_divergence:
         raise SimulationDiverged(message, result)
     return result
@@ -178,7 +222,7 @@ def _vector(name: str, value, n: int) -> np.ndarray:
     return arr
 
 
-def _result(rec: np.ndarray, n: int, metrics: Metrics, status: str, message: str, info: dict) -> SimulationResult:
+def result_from_record(rec: np.ndarray, n: int, metrics: Metrics, status: str, message: str, info: dict) -> SimulationResult:
     def cols(name):
         block = RECORD.names.index(name)
         return rec[:, 1 + block * n : 1 + (block + 1) * n].copy()

@@ -1,0 +1,216 @@
+"""``simulate_batch``: many closed loops of one plant, law and reference, in parallel compiled code.
+
+Each run has its own initial state, and optionally its own true-plant parameters and
+disturbance amplitude; they share everything else (the law's gains, the reference, the step,
+the loop). Runs are independent, each with its own buffers, so the results are bitwise the same
+whatever the thread count (``tests/test_batch.py``). Per-run metrics come back as arrays; the
+full trajectories only for the runs named in ``keep``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numba
+import numpy as np
+from numba import prange
+
+from .._jit import jit
+from .._kinds import INTEGRATOR_DOPRI5, STATUS_OK
+from .._validation import ParameterError
+from ..controllers import Controller
+from ..controllers.base import LawData
+from ..metrics import Metrics, new_accumulator
+from ..plants import Plant
+from ..plants._dispatch import PlantData
+from ..signals import Signal, SignalData
+from . import _loop
+from ._system import System, new_workspace, record_width
+from .simulate import _STATUS, prepare_run, result_from_record
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """Per-run metrics of a batch (arrays with one row per run; per-joint ones (runs, n)).
+
+    ``settling_time`` and ``chattering`` are NaN where a joint never settled; ``status`` holds
+    the run's outcome ("ok", "diverged", "failed") and ``message`` why.
+    """
+
+    q0: np.ndarray
+    dq0: np.ndarray
+    settling_time: np.ndarray
+    torque_min: np.ndarray
+    torque_max: np.ndarray
+    max_torque_jump: np.ndarray
+    total_variation: np.ndarray
+    mae: np.ndarray
+    energy_sum: np.ndarray
+    energy_integral: np.ndarray
+    saturated_fraction: np.ndarray
+    chattering: np.ndarray
+    status: np.ndarray
+    message: np.ndarray
+    trajectories: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+
+    @property
+    def runs(self) -> int:
+        return self.q0.shape[0]
+
+    @property
+    def peak_torque(self) -> np.ndarray:
+        """max_i max_t |τ_i| per run."""
+        return np.maximum(np.abs(self.torque_min), np.abs(self.torque_max)).max(axis=1)
+
+    @property
+    def settled(self) -> np.ndarray:
+        """Runs that ended "ok" with every joint settled."""
+        return (self.status == "ok") & np.all(np.isfinite(self.settling_time), axis=1)
+
+
+@jit(parallel=True)
+def _run_fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept,
+                     kept, x0, accs, records, codes, done, model_work, plant_work):
+    runs, n = x0.shape[0], x0.shape[2]
+    n_samples = int(math.floor((cfg.t_final - cfg.t0) / cfg.dt + 1e-9)) + 1
+    for r in prange(runs):
+        system = System(PlantData(plant.kind, plant_pars[r], plant.terms), model,
+                        LawData(law.par, law.gains, states[r], law.fn), reference,
+                        SignalData(dist_kind, dist_pars[r]), tau_max)
+        ws = new_workspace(n, model_work, plant_work)
+        x = x0[r].copy()
+        if kept[r] >= 0:
+            codes[r], done[r] = _loop.run_fixed(system, cfg_kept, 0, n_samples, n_samples - 1, x, ws, accs[r],
+                                                records[kept[r]])
+        else:
+            codes[r], done[r] = _loop.run_fixed(system, cfg, 0, n_samples, n_samples - 1, x, ws, accs[r],
+                                                np.zeros((1, records.shape[2])))
+
+
+def simulate_batch(
+    plant: Plant,
+    controller: Controller,
+    reference: Signal | None = None,
+    disturbance: Signal | None = None,
+    *,
+    q0s,
+    dq0s=None,
+    plant_params=None,
+    disturbance_scale=None,
+    keep: Sequence[int] = (),
+    keep_every: int = 1,
+    threads: int | None = None,
+    chunk: int | None = None,
+    progress: Callable[[float], None] | None = None,
+    **run,
+) -> BatchResult:
+    """Run one closed loop from many initial states (and plant variations) in parallel.
+
+    Parameters
+    ----------
+    plant, controller, reference, disturbance : as for :func:`~fxsmc.simulate`.
+    q0s, dq0s : initial positions and velocities, shape (runs, n) (dq0s = 0 by default).
+    plant_params : optional (runs, p) true-plant parameter vectors, one per run, each packed
+        like ``plant.params()`` (e.g. ``[plant.replace(m2=m).params() for m in masses]``).
+    disturbance_scale : optional (runs,) factors on the disturbance amplitude.
+    keep : indices of the runs whose full trajectory is returned (every ``keep_every``-th sample).
+    threads : worker threads (default: Numba's, one per core); results do not depend on it.
+    chunk : runs per parallel call (progress is reported after each).
+    progress : called with the completed fraction.
+    **run : the settings of :func:`~fxsmc.simulate` (t_final, dt, integrator, control_period,
+        torque_limit, sensor, settling_threshold, divergence_limit, t0); fixed-step integrators
+        only here.
+    """
+    q0s = np.ascontiguousarray(np.atleast_2d(np.asarray(q0s, dtype=float)))
+    runs = q0s.shape[0]
+    if runs < 1:
+        raise ParameterError("q0s must hold at least one initial state")
+    dq0s = np.zeros_like(q0s) if dq0s is None else np.ascontiguousarray(np.atleast_2d(np.asarray(dq0s, dtype=float)))
+    if dq0s.shape != q0s.shape:
+        raise ParameterError(f"dq0s must have the shape of q0s {q0s.shape}, got {dq0s.shape}")
+    prep = prepare_run(plant, controller, reference, disturbance, q0=q0s[0], dq0=dq0s[0], keep_every=keep_every, **run)
+    if prep.cfg.integrator == INTEGRATOR_DOPRI5:
+        raise ParameterError("simulate_batch runs fixed-step integrators ('rk4', 'euler')")
+    n = plant.n
+    for name, arr in (("q0s", q0s), ("dq0s", dq0s)):
+        if arr.shape[1] != n:
+            raise ParameterError(f"{name} must have {n} columns, one per joint, got {arr.shape[1]}")
+        if not np.all(np.isfinite(arr)):
+            raise ParameterError(f"{name} must be finite")
+    system = prep.system
+    if plant_params is None:
+        plant_pars = np.repeat(system.plant.par[None, :], runs, axis=0)
+    else:
+        plant_pars = np.ascontiguousarray(plant_params, dtype=float)
+        if plant_pars.shape != (runs, system.plant.par.size):
+            raise ParameterError(f"plant_params must have shape ({runs}, {system.plant.par.size}), got {plant_pars.shape}")
+    dist = prep.disturbance
+    if disturbance_scale is None:
+        dist_pars = np.repeat(system.disturbance.par[None, :], runs, axis=0)
+    else:
+        scale = np.asarray(disturbance_scale, dtype=float)
+        if scale.shape != (runs,) or not np.all(np.isfinite(scale)):
+            raise ParameterError(f"disturbance_scale must be {runs} finite factors, one per run")
+        dist_pars = np.stack([dist.scaled(float(k)).compiled().par for k in scale])
+    keep = sorted({int(k) for k in keep})
+    if any(not 0 <= k < runs for k in keep):
+        raise ParameterError(f"keep must name runs in 0..{runs - 1}, got {keep}")
+    kept = np.full(runs, -1, dtype=np.int64)
+    kept[keep] = np.arange(len(keep))
+    cfg = prep.cfg._replace(keep_every=prep.n_samples + 1)  # only row 0 of a dummy record
+    width = record_width(n)
+    records = np.zeros((max(len(keep), 1), prep.n_samples // keep_every + 1, width))
+    states0 = controller.compiled().state
+    states = np.repeat(states0[None, :], runs, axis=0)
+    x0 = np.ascontiguousarray(np.stack([q0s, dq0s], axis=1))
+    accs = np.repeat(new_accumulator(n)[None, :], runs, axis=0)
+    codes = np.zeros(runs, dtype=np.int64)
+    done = np.zeros(runs, dtype=np.int64)
+    chunk = runs if chunk is None else max(int(chunk), 1)
+    previous = numba.get_num_threads()
+    if threads is not None:
+        numba.set_num_threads(int(threads))
+    start = time.perf_counter()
+    try:
+        for a in range(0, runs, chunk):
+            b = min(a + chunk, runs)
+            _run_fixed_batch(system.plant, system.model, system.law, states[a:b], plant_pars[a:b], system.reference,
+                             system.disturbance.kind, dist_pars[a:b], system.tau_max, cfg, prep.cfg, kept[a:b],
+                             x0[a:b], accs[a:b], records, codes[a:b], done[a:b], controller.model.workspace_size(),
+                             plant.workspace_size())
+            if progress:
+                progress(b / runs)
+    finally:
+        numba.set_num_threads(previous)
+    wall = time.perf_counter() - start
+    threshold = prep.cfg.threshold
+    metrics = [Metrics.from_accumulator(accs[r], n, threshold) for r in range(runs)]
+    status = np.array([_STATUS[int(c)][0] for c in codes])
+    message = np.array(["" if c == STATUS_OK else _STATUS[int(c)][1] for c in codes])
+
+    def per_joint(name):
+        return np.array([[np.nan if v is None else v for v in getattr(m, name)] for m in metrics], dtype=float)
+
+    trajectories = {}
+    for r in keep:
+        d = int(done[r])
+        rows = (d - 1) // keep_every + 1 if d > 0 else 0
+        trajectories[r] = result_from_record(records[kept[r], :rows], n, metrics[r], str(status[r]), str(message[r]),
+                                             dict(prep.info, run=r))
+    steps = int(np.maximum(done - 1, 0).sum())
+    info = dict(prep.info, runs=runs, wall_time_s=wall, trajectory_steps=steps,
+                throughput_traj_steps_per_s=steps / wall if wall > 0 else float("inf"),
+                threads=int(threads) if threads is not None else previous)
+    return BatchResult(
+        q0=q0s, dq0=dq0s, settling_time=per_joint("settling_time"), torque_min=per_joint("torque_min"),
+        torque_max=per_joint("torque_max"), max_torque_jump=per_joint("max_torque_jump"),
+        total_variation=np.array([m.total_variation for m in metrics]), mae=np.array([m.mae for m in metrics]),
+        energy_sum=np.array([m.energy_sum for m in metrics]), energy_integral=np.array([m.energy_integral for m in metrics]),
+        saturated_fraction=per_joint("saturated_fraction"), chattering=per_joint("chattering"), status=status,
+        message=message, trajectories=trajectories, info=info,
+    )
+

@@ -1,0 +1,56 @@
+"""The batch engine: each run equals ``simulate``, results do not depend on the thread count."""
+
+import numpy as np
+import pytest
+
+from fxsmc import FCFSMC, ParameterError, TwoLinkArm, paper_disturbance, paper_reference, simulate, simulate_batch
+
+ARM = TwoLinkArm.paper_true()
+
+
+@pytest.fixture(scope="module")
+def starts():
+    rng = np.random.default_rng(1)
+    return rng.uniform(-2, 2, (12, 2)), rng.uniform(-3, 3, (12, 2))
+
+
+def test_each_run_equals_simulate_and_threads_do_not_change_a_bit(starts):
+    q0s, dq0s = starts
+    kw = dict(t_final=0.5, dt=1e-4, settling_threshold=1e-2)
+    one = simulate_batch(ARM, FCFSMC(), paper_reference(), q0s=q0s, dq0s=dq0s, threads=1, keep=[5], **kw)
+    two = simulate_batch(ARM, FCFSMC(), paper_reference(), q0s=q0s, dq0s=dq0s, threads=2, chunk=5, **kw)
+    for name in ("settling_time", "torque_min", "torque_max", "total_variation", "mae", "energy_sum", "chattering"):
+        assert np.array_equal(getattr(one, name), getattr(two, name), equal_nan=True), name
+    r = simulate(ARM, FCFSMC(), paper_reference(), q0=q0s[5], dq0=dq0s[5], **kw)
+    assert np.array_equal(one.trajectories[5].q, r.q)
+    assert one.total_variation[5] == r.metrics.total_variation
+    assert [np.nan if v is None else v for v in r.metrics.settling_time] == pytest.approx(one.settling_time[5], nan_ok=True)
+
+
+def test_per_run_plant_parameters_and_disturbance_scale(starts):
+    q0s = np.repeat(starts[0][:1], 3, axis=0)
+    heavy = ARM.replace(m2=3.0)
+    pars = np.stack([ARM.params(), heavy.params(), ARM.params()])
+    b = simulate_batch(ARM, FCFSMC(), paper_reference(), paper_disturbance(), q0s=q0s, plant_params=pars,
+                       disturbance_scale=[1.0, 1.0, 0.0], t_final=0.3, dt=1e-4)
+    ref = simulate(heavy, FCFSMC(), paper_reference(), paper_disturbance(), q0=q0s[1], t_final=0.3, dt=1e-4)
+    assert b.mae[1] == ref.metrics.mae
+    calm = simulate(ARM, FCFSMC(), paper_reference(), q0=q0s[2], t_final=0.3, dt=1e-4)
+    assert b.total_variation[2] == pytest.approx(calm.metrics.total_variation, rel=1e-12)
+    assert b.total_variation[0] != b.total_variation[2]
+
+
+def test_diverging_runs_are_counted_not_dropped():
+    q0s = np.array([[1.0, 1.5], [1.0, 1.5]])
+    b = simulate_batch(ARM, FCFSMC(), paper_reference(), q0s=q0s, dq0s=[[0.0, 0.0], [1e7, 0.0]], t_final=0.05, dt=1e-4)
+    assert list(b.status) == ["ok", "diverged"]
+    assert "divergence limit" in b.message[1]
+
+
+def test_bad_batch_input_names_the_argument():
+    with pytest.raises(ParameterError, match="dq0s must have the shape"):
+        simulate_batch(ARM, FCFSMC(), q0s=np.zeros((3, 2)), dq0s=np.zeros((2, 2)), t_final=0.1, dt=1e-3)
+    with pytest.raises(ParameterError, match="plant_params must have shape"):
+        simulate_batch(ARM, FCFSMC(), q0s=np.zeros((3, 2)), plant_params=np.zeros((3, 2)), t_final=0.1, dt=1e-3)
+    with pytest.raises(ParameterError, match="fixed-step"):
+        simulate_batch(ARM, FCFSMC(), q0s=np.zeros((3, 2)), t_final=0.1, dt=1e-3, integrator="dopri5")
