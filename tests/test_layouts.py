@@ -98,8 +98,9 @@ def _module_imports(path: Path, root: Path) -> set[str]:
             else:
                 target = node.module or ""
             if target.startswith("fxsmc"):
-                found.add(target)
-                for alias in node.names:  # "from . import x" names a submodule
+                if node.module:  # "from .a import x" runs a (and x may be a's submodule)
+                    found.add(target)
+                for alias in node.names:  # "from . import x" runs only the submodule x
                     found.add(f"{target}.{alias.name}")
         elif isinstance(node, ast.Import):
             found.update(a.name for a in node.names if a.name.startswith("fxsmc"))
