@@ -3,6 +3,8 @@ r"""Desired trajectories q_d(t) with exact q̇_d and q̈_d.
 * :func:`paper_reference`, eq. (69):
   q_d1 = 1.25 - 7/5 e^{-t} + 7/20 e^{-4t}, q_d2 = 1.25 + e^{-t} - 1/4 e^{-4t}; q_d(0) = [0.2, 2.0].
 * :func:`experiment_reference`, Section 5: q_d = [π/4 sin(0.5 t + 0.1), 1.2 - e^{-0.1 t}].
+* for n joints: :func:`sine_reference`, :func:`quintic_reference` (rest to rest) and
+  :func:`table_reference` (a CSV of samples, derivatives from a smoothing spline);
 * anything else as a :class:`~fxsmc.signals.SeriesSignal` or
   :class:`~fxsmc.signals.TabulatedSignal` (from samples or a Python callable).
 """
@@ -11,7 +13,12 @@ from __future__ import annotations
 
 import math
 
-from .signals import SeriesSignal, Signal, TabulatedSignal, Term
+from pathlib import Path
+
+import numpy as np
+
+from ._validation import ParameterError
+from .signals import QuinticSignal, SeriesSignal, Signal, TabulatedSignal, Term
 
 Reference = Signal
 
@@ -42,4 +49,86 @@ def constant_reference(q_d) -> SeriesSignal:
     return SeriesSignal(offset=tuple(float(v) for v in q_d))
 
 
-__all__ = ["Reference", "paper_reference", "experiment_reference", "constant_reference", "SeriesSignal", "TabulatedSignal", "Term"]
+def sine_reference(offset, amplitude, omega, phase=None) -> SeriesSignal:
+    """q_d,i = offset_i + amplitude_i sin(omega_i t + phase_i), with exact derivatives."""
+    offset = _joint_list("offset", offset)
+    n = len(offset)
+    amplitude = _joint_list("amplitude", amplitude, n)
+    omega = _joint_list("omega", omega, n)
+    phase = [0.0] * n if phase is None else _joint_list("phase", phase, n)
+    return SeriesSignal(tuple(offset), tuple(Term(i, "sin", amplitude[i], omega[i], phase[i]) for i in range(n)))
+
+
+def quintic_reference(start, goal, duration: float) -> QuinticSignal:
+    """Rest to rest from ``start`` to ``goal`` in ``duration`` seconds (quintic), then hold."""
+    start = _joint_list("start", start)
+    goal = _joint_list("goal", goal, len(start))
+    if not (np.isfinite(duration) and duration > 0):
+        raise ParameterError(f"duration must be a number > 0 (s), got {duration!r}")
+    return QuinticSignal(tuple(start), tuple(goal), float(duration))
+
+
+def table_reference(path, n: int | None = None, *, smoothing: float | None = None) -> TabulatedSignal:
+    """A reference from a CSV file with columns t, q1..qn (a header line is optional).
+
+    Velocities and accelerations come from a cubic smoothing spline per joint
+    (``scipy.interpolate.make_smoothing_spline``; ``smoothing`` is its λ, None: chosen by
+    generalised cross-validation), so measured or hand-made samples give usable derivatives.
+    The signal is resampled on a uniform grid at the smallest sample spacing and held after the
+    last sample.
+    """
+    from scipy.interpolate import make_smoothing_spline
+
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError(f"reference table not found: {path}")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{path}: not UTF-8 text (byte {exc.start})") from None
+    rows = [line for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")]
+    if rows and not _numeric(rows[0]):
+        rows = rows[1:]  # a header
+    try:
+        data = np.array([[float(v) for v in line.split(",")] for line in rows], dtype=float)
+    except ValueError:
+        raise ParameterError(f"{path}: every row must be numbers separated by commas (t, q1..qn)") from None
+    if data.ndim != 2 or data.shape[0] < 5 or data.shape[1] < 2:
+        raise ParameterError(f"{path}: need at least 5 rows of t, q1..qn, got shape {data.shape}")
+    if n is not None and data.shape[1] != n + 1:
+        raise ParameterError(f"{path}: need {n + 1} columns (t and one per joint), got {data.shape[1]}")
+    if not np.all(np.isfinite(data)):
+        raise ParameterError(f"{path}: values must be finite")
+    t, y = data[:, 0], data[:, 1:]
+    if np.any(np.diff(t) <= 0):
+        raise ParameterError(f"{path}: times must be strictly increasing")
+    h = float(np.min(np.diff(t)))
+    grid = t[0] + h * np.arange(int(np.floor((t[-1] - t[0]) / h + 1e-9)) + 1)
+    values = np.empty((grid.size, y.shape[1], 3))
+    for i in range(y.shape[1]):
+        spline = make_smoothing_spline(t, y[:, i], lam=smoothing)
+        values[:, i, 0] = spline(grid)
+        values[:, i, 1] = spline(grid, 1)
+        values[:, i, 2] = spline(grid, 2)
+    return TabulatedSignal(float(t[0]), h, values)
+
+
+def _numeric(line: str) -> bool:
+    try:
+        [float(v) for v in line.split(",")]
+        return True
+    except ValueError:
+        return False
+
+
+def _joint_list(name: str, value, n: int | None = None) -> list[float]:
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.ndim != 1 or (n is not None and arr.size != n):
+        raise ParameterError(f"{name} must have {n} entries, one per joint, got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"{name} must be finite, got {arr.tolist()}")
+    return arr.tolist()
+
+
+__all__ = ["Reference", "paper_reference", "experiment_reference", "constant_reference", "sine_reference",
+           "quintic_reference", "table_reference", "SeriesSignal", "TabulatedSignal", "QuinticSignal", "Term"]

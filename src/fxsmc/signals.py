@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._jit import kernel
-from ._kinds import SIGNAL_SERIES, SIGNAL_TABLE, SIGNAL_ZERO, TERM_EXP, TERM_SIN
+from ._kinds import SIGNAL_QUINTIC, SIGNAL_SERIES, SIGNAL_TABLE, SIGNAL_ZERO, TERM_EXP, TERM_SIN
 from ._layout import Layout
 
 # packed layouts: a series is [SERIES_HEADER, offset (n), TERM x terms]; a table is
@@ -27,8 +27,11 @@ from ._layout import Layout
 SERIES_HEADER = Layout("channels", "terms")
 TERM = Layout("channel", "shape", "amplitude", "rate", "phase")
 TABLE_HEADER = Layout("channels", "samples", "t0", "h")
-SH, TM, TH = SERIES_HEADER.index, TERM.index, TABLE_HEADER.index
+# a quintic is [QUINTIC_HEADER, start (n), goal (n)]
+QUINTIC_HEADER = Layout("channels", "t0", "duration")
+SH, TM, TH, QH = SERIES_HEADER.index, TERM.index, TABLE_HEADER.index, QUINTIC_HEADER.index
 SERIES_HEADER_SIZE, TERM_SIZE, TABLE_HEADER_SIZE = SERIES_HEADER.size, TERM.size, TABLE_HEADER.size  # kernel constants
+QUINTIC_HEADER_SIZE = QUINTIC_HEADER.size
 
 
 @kernel
@@ -88,6 +91,20 @@ def signal_eval(kind, par, t, y, dy, ddy):
                     dy[i] = v
                 else:
                     ddy[i] = v
+    elif kind == SIGNAL_QUINTIC:
+        # rest to rest: y = start + (goal - start) σ(τ), σ = 10τ³ - 15τ⁴ + 6τ⁵, τ = (t - t0)/T in [0, 1]
+        T = par[QH.duration]
+        tau = min(max((t - par[QH.t0]) / T, 0.0), 1.0)
+        inside = 0.0 < (t - par[QH.t0]) / T < 1.0
+        sigma = tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
+        dsigma = 30.0 * tau * tau * (1.0 - tau) * (1.0 - tau) / T if inside else 0.0
+        ddsigma = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (T * T) if inside else 0.0
+        for i in range(n):
+            start = par[QUINTIC_HEADER_SIZE + i]
+            delta = par[QUINTIC_HEADER_SIZE + n + i] - start
+            y[i] = start + delta * sigma
+            dy[i] = delta * dsigma
+            ddy[i] = delta * ddsigma
 
 
 class SignalData(NamedTuple):
@@ -220,6 +237,32 @@ class TabulatedSignal(Signal):
         grid = t[0] + h * np.arange(int(round((t[-1] - t[0]) / h)) + 1)
         vals = np.stack([spline(grid), spline(grid, 1), spline(grid, 2)], axis=-1)
         return cls(float(t[0]), h, vals)
+
+
+@dataclass(frozen=True)
+class QuinticSignal(Signal):
+    """Rest to rest from ``start`` to ``goal`` over ``duration`` seconds from ``t0`` by the
+    quintic σ(τ) = 10τ³ - 15τ⁴ + 6τ⁵ (zero velocity and acceleration at both ends), then held."""
+
+    start: tuple[float, ...]
+    goal: tuple[float, ...]
+    duration: float
+    t0: float = 0.0
+    kind = SIGNAL_QUINTIC
+
+    def __post_init__(self):
+        if len(self.start) != len(self.goal):
+            raise ValueError(f"start and goal must have the same length, got {len(self.start)} and {len(self.goal)}")
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"duration must be > 0, got {self.duration}")
+
+    @property
+    def n(self) -> int:  # type: ignore[override]
+        return len(self.start)
+
+    def pack(self) -> np.ndarray:
+        return np.concatenate([QUINTIC_HEADER.pack(channels=self.n, t0=self.t0, duration=self.duration),
+                               np.asarray(self.start, dtype=float), np.asarray(self.goal, dtype=float)])
 
 
 @dataclass(frozen=True)
