@@ -35,7 +35,7 @@ def test_example_scenario_builds_the_paper_setup():
         ({"plant": {"model": "ur5"}}, "[plant] model must be one of 'two-link', 'cobot'"),
         ({"reference": {"type": "sine"}}, "[reference] type must be"),
         ({"disturbance": {"type": "paper", "frequency": "100"}}, "[disturbance] frequency must be one of"),
-        ({"output": {"every": 0}}, "[output] every must be >= 1"),
+        ({"output": {"every": 0}}, "[output] every must be an integer >= 1"),
         ({"outputs": {}}, "unknown key 'outputs'"),
         ({"controller": {"include_b1": 1}}, "unknown key 'include_b1'"),
     ],

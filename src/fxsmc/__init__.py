@@ -4,6 +4,7 @@ The paper's FCFSMC (Sai, Xu et al.) and the laws it is compared against, the unc
 arm of its Section 4, and a compiled closed-loop simulator.
 """
 
+from ._validation import ParameterError
 from .bounds import SettlingTimeBound, settling_time_bound
 from .controllers import FCFSMC, NFTSMC, SFSMC, Controller, FixedTSMC, PDGravity
 from .disturbances import no_disturbance, paper_disturbance
@@ -21,4 +22,5 @@ __all__ = [
     "paper_disturbance", "no_disturbance",
     "simulate", "SimulationResult", "SimulationDiverged", "Sensor", "Metrics",
     "settling_time_bound", "SettlingTimeBound",
+    "ParameterError",
 ]

@@ -1,13 +1,36 @@
-"""Output files are written whole or not at all: into a temporary file beside the target,
-then renamed over it."""
+"""Output files and output sets, written whole or not at all.
+
+A file is written into a temporary file beside its target, then renamed over it. A set of files
+(one command's outputs) is written into a temporary folder beside the output folder and moved
+into place whole, under a lock, by :func:`output_set`: a kill leaves the old set, a concurrent
+run into the same folder waits its turn, so no folder ever holds a mix of two runs.
+"""
 
 from __future__ import annotations
 
+import ctypes
+import errno
+import fcntl
 import json
+import math
 import os
+import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
+
+import numpy as np
+
+from ._validation import ParameterError
+
+#: the file that marks a folder as an fxsmc output set (so that a replace never deletes a
+#: folder of someone else's files)
+MARKER = ".fxsmc-output"
+
+
+class OutputError(ParameterError):
+    """The output folder cannot be used; the message says why and names ``--out``."""
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[object], None], mode: str = "w") -> Path:
@@ -18,9 +41,7 @@ def atomic_write(path: str | os.PathLike, write: Callable[[object], None], mode:
     try:
         with os.fdopen(fd, mode) as fh:
             write(fh)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600; give the file ordinary permissions
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp creates 0600; give the file ordinary permissions
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -29,7 +50,22 @@ def atomic_write(path: str | os.PathLike, write: Callable[[object], None], mode:
     return path
 
 
+def json_ready(value):
+    """``value`` with every non-finite float as None and NumPy scalars and arrays as Python
+    values: JSON has no NaN or inf."""
+    if isinstance(value, dict):
+        return {k: json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return [json_ready(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def write_json(path, data) -> Path:
+    data = json_ready(data)
     return atomic_write(path, lambda fh: json.dump(data, fh, indent=2, allow_nan=False))
 
 
@@ -41,3 +77,116 @@ def save_figure(fig, path) -> Path:
     """Save a Matplotlib figure atomically (the format follows the target's suffix)."""
     path = Path(path)
     return atomic_write(path, lambda fh: fig.savefig(fh, format=path.suffix.lstrip(".") or "png", dpi=110), mode="wb")
+
+
+def check_output_folder(out: str | os.PathLike) -> Path:
+    """The absolute output folder, after checking that a set can be written there: not an
+    existing file, not under a file, in a writable folder, and, if it exists and holds files,
+    an earlier fxsmc output set. Raises :class:`OutputError`."""
+    out = Path(os.path.abspath(out))
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"--out {out} is an existing file, not a folder: give a folder")
+    parent = out.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"--out {out} is under {parent}, which is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"--out {out}: cannot write in {parent} (no write permission)")
+    if out.is_dir() and any(out.iterdir()) and not (out / MARKER).is_file():
+        raise OutputError(f"--out {out} is a folder of files that fxsmc did not write (no {MARKER} marker): "
+                          "give a new or empty folder, or remove it first")
+    if out.parent == out:
+        raise OutputError(f"--out {out} is a root folder: give a folder inside it")
+    return out
+
+
+@contextmanager
+def output_set(out: str | os.PathLike, keep_others: bool = False) -> Iterator[Path]:
+    """Write a set of output files into the yielded temporary folder; when the block ends
+    without an exception, the set replaces ``out`` whole, under a lock file beside it.
+
+    ``keep_others=True`` carries over the files of the earlier set that the new one does not
+    write (``fxsmc reproduce table3`` adds to a folder holding the other experiments); by
+    default the new set replaces the old entirely. If the block raises (or the process is
+    killed), ``out`` is left as it was.
+    """
+    out = check_output_folder(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    try:
+        yield tmp
+        (tmp / MARKER).write_text("an fxsmc output set: replaced whole by the next run into this folder\n")
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp creates 0700
+        with _locked(out.parent / f".{out.name}.lock"):
+            check_output_folder(out)  # it may have changed during the run
+            if keep_others and out.is_dir():
+                _carry_over(out, tmp)
+            _swap_into_place(tmp, out)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)  # the new set if it failed, the old one after a swap
+
+
+@contextmanager
+def _locked(path: Path) -> Iterator[None]:
+    with open(path, "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _carry_over(old: Path, new: Path) -> None:
+    for entry in old.iterdir():
+        target = new / entry.name
+        if target.exists() or entry.name == MARKER:
+            continue
+        if entry.is_dir():
+            shutil.copytree(entry, target, copy_function=_link_or_copy)
+        else:
+            _link_or_copy(entry, target)
+
+
+def _link_or_copy(src, dst) -> None:
+    try:
+        os.link(src, dst)  # a hard link: the old set's file is never modified, only replaced
+    except OSError:
+        shutil.copy2(src, dst)
+
+
+def _swap_into_place(tmp: Path, out: Path) -> None:
+    """Move ``tmp`` to ``out``; if ``out`` exists, exchange the two atomically (Linux
+    renameat2), else by two renames, leaving the old set at ``tmp``."""
+    if not out.exists():
+        os.rename(tmp, out)
+        return
+    if _exchange(tmp, out):
+        return
+    aside = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+    os.rmdir(aside)
+    os.rename(out, aside)
+    os.rename(tmp, out)
+    os.rename(aside, tmp)
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Atomically exchange two paths with renameat2(RENAME_EXCHANGE); False where unsupported."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    if renameat2(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.EOPNOTSUPP):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def _umask() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask

@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import njit, vectorize
 
-from ._validation import check_greater, check_half_open, check_open_interval
+from ._validation import ParameterError, check_greater, check_half_open, check_open_interval
 
 # ---------------------------------------------------------------------------------------------
 # Scalar kernels (compiled). Parameters are assumed valid: the public wrappers and the
@@ -254,11 +254,25 @@ def _x(x) -> np.ndarray:
     return np.asarray(x, dtype=np.float64)
 
 
-def _check_p_delta(p: float, delta: float) -> tuple[float, float]:
-    return (
-        check_open_interval("p", p, 0.0, 1.0, "eq. 15"),
-        check_half_open("delta", delta, 0.0, 1.0, "eq. 15"),
-    )
+#: the smallest delta of eq. (15) accepted: l3 = (p^2/2 - 3p/2 + 1) delta^(p-3) of eq. (16)
+#: stays below 1e300 for every 0 < p < 1 (at delta = 1e-200 it overflows, and s^p(0) = l3 * 0
+#: becomes NaN). The cubic zone |x| < 1e-100 is far below any encoder or solver resolution.
+DELTA_MIN = 1e-100
+
+
+def check_p_delta(p: float, delta: float) -> tuple[float, float]:
+    """0 < p < 1 and DELTA_MIN <= delta <= 1 (eqs. 15-16), so that l1, l2, l3 are finite."""
+    p = check_open_interval("p", p, 0.0, 1.0, "eq. 15")
+    delta = check_half_open("delta", delta, 0.0, 1.0, "eq. 15")
+    if delta < DELTA_MIN:
+        raise ParameterError(
+            f"delta must satisfy {DELTA_MIN:g} <= delta <= 1 (eqs. 15-16): below {DELTA_MIN:g}, "
+            f"l3 = (p^2/2 - 3p/2 + 1) delta^(p-3) of eq. (16) overflows, got {delta:g}"
+        )
+    return p, delta
+
+
+_check_p_delta = check_p_delta
 
 
 def sig(x, alpha: float):
@@ -283,7 +297,7 @@ def s_p(x, p: float, delta: float):
     .. math:: s^p(x) = \mathrm{sig}^p(x) \text{ for } |x|\ge\delta, \quad
               l_1 x + l_2 x^2\,\mathrm{sgn}(x) + l_3 x^3 \text{ for } |x|<\delta
 
-    with l1, l2, l3 of eq. (16); requires 0 < p < 1 and 0 < delta <= 1.
+    with l1, l2, l3 of eq. (16); requires 0 < p < 1 and 1e-100 <= delta <= 1 (``DELTA_MIN``).
     """
     p, delta = _check_p_delta(p, delta)
     return _out(_s_p_u(_x(x), p, delta))

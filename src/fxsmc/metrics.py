@@ -127,7 +127,32 @@ class Metrics:
         )
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The metrics as JSON-ready values: a non-finite number (an energy that overflowed, the
+        torque range of a run whose state blew up) becomes None, and its name is listed under
+        ``"nonfinite"``, since JSON has no NaN or inf."""
+        data = asdict(self)
+        bad = [key for key, value in data.items() if not _all_finite(value)]
+        out = {key: _finite_or_none(value) for key, value in data.items()}
+        out["nonfinite"] = bad
+        return out
+
+    @property
+    def finite(self) -> bool:
+        """Whether every metric is a finite number (settling times that never came are None,
+        which is not a failure)."""
+        return all(_all_finite(value) for value in asdict(self).values())
+
+
+def _all_finite(value) -> bool:
+    if isinstance(value, list):
+        return all(_all_finite(v) for v in value)
+    return value is None or math.isfinite(value)
+
+
+def _finite_or_none(value):
+    if isinstance(value, list):
+        return [_finite_or_none(v) for v in value]
+    return value if value is None or math.isfinite(value) else None
 
 
 def metrics_from_samples(t, e, tau, threshold: float = 1e-4) -> Metrics:

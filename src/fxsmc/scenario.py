@@ -1,55 +1,202 @@
-"""Scenario files (TOML): parse, validate strictly, build the objects, run.
+"""Scenario files (TOML): parse, validate every key when the scenario is built, build the objects.
 
-Every table and key is checked: an unknown key or a value of the wrong type is an error that
-names it (``[controller] unknown key 'pp' for type 'fcfsmc'; valid keys: ...``). The keys are a
-public interface, documented in the README.
+The schema is data: one :class:`Table` per TOML table, each declaring its keys with their kind
+(number, integer, string, list of numbers, per-joint gain, sub-table); tables with a selector
+key (``[plant] model``, ``[controller] type``, ...) declare one :class:`Variant` per value,
+with its own keys and a build function. Adding a plant model, a reference type or a whole new
+table is one declaration. Lengths come from the plant's n, never a fixed 2.
+
+Every error is a :class:`ScenarioError` (a :class:`~fxsmc.ParameterError`) whose message starts
+with the table and key: ``[simulation] dt must be > 0, got -1``. The run's arguments go through
+the same checks as :func:`~fxsmc.simulate` (:mod:`fxsmc.simulation.checks`), so a scenario that
+builds also runs.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ._validation import ParameterError
 from .controllers import CONTROLLERS, Controller
 from .disturbances import PAPER_DISTURBANCE_FREQUENCIES, no_disturbance, paper_disturbance
-from .plants import COBOT_NOMINAL, COBOT_TRUE, PAPER_NOMINAL, PAPER_TRUE, TwoLinkArm
+from .functions import check_p_delta
+from .plants import COBOT_NOMINAL, COBOT_TRUE, PAPER_NOMINAL, PAPER_TRUE, Plant, TwoLinkArm
 from .references import constant_reference, experiment_reference, paper_reference
 from .signals import Signal
-from .simulation import INTEGRATORS, Sensor, SimulationResult, simulate
+from .simulation import Sensor, SimulationResult, simulate
+from .simulation.checks import INTEGRATOR_NAMES, check_run, check_signal
 
 
-class ScenarioError(ValueError):
+class ScenarioError(ParameterError):
     """A scenario file is malformed; the message names the table and key."""
 
 
-NUMBER = (int, float)
-TABLES = ("plant", "controller", "reference", "disturbance", "simulation", "sensor", "output")
-SIMULATION_KEYS: dict[str, Any] = {
-    "t_final": NUMBER, "dt": NUMBER, "integrator": str, "q0": list, "dq0": list, "control_period": NUMBER,
-    "torque_limit": (list, int, float), "settling_threshold": NUMBER, "rtol": NUMBER, "atol": NUMBER,
-    "max_steps": int, "divergence_limit": NUMBER,
+# ---------------------------------------------------------------------------------------------
+# Schema
+# ---------------------------------------------------------------------------------------------
+
+NUMBER, INTEGER, STRING, BOOL, NUMBERS, GAIN, TABLE = "number", "integer", "string", "bool", "numbers", "gain", "table"
+_KIND_WORDS = {NUMBER: "a number", INTEGER: "an integer", STRING: "a string", BOOL: "true or false",
+               NUMBERS: "a list of numbers", GAIN: "a number or a list of numbers, one per joint", TABLE: "a table"}
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key: its kind, the strings it may take, whether inf is allowed, whether a list has
+    one entry per joint, and for a sub-table its own keys."""
+
+    kind: str
+    choices: tuple[str, ...] = ()
+    allow_inf: bool = False
+    per_joint: bool = False
+    keys: Mapping[str, "Key"] | None = None
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One value of a table's selector: its keys, the ones required, and how to build it from
+    the checked values and the context (the plant's n, the nominal model)."""
+
+    keys: Mapping[str, Key]
+    build: Callable[[dict, "Context"], Any]
+    required: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Table:
+    """A TOML table: plain keys, or a selector key with a default and its variants."""
+
+    keys: Mapping[str, Key] = field(default_factory=dict)
+    selector: str | None = None
+    default: str | None = None
+    variants: Callable[[], Mapping[str, Variant]] | None = None
+
+
+@dataclass
+class Context:
+    """What later tables need from earlier ones."""
+
+    n: int = 0
+    nominal: Plant | None = None
+    default_q0: tuple[float, ...] = ()
+
+
+def _plant_variant(true: dict, nominal: dict, q0: tuple[float, ...]) -> Variant:
+    """A two-link model (eq. 68) with default true and nominal parameters and initial state."""
+    def build(data: dict, ctx: Context):
+        arms = []
+        for part, defaults in (("true", true), ("nominal", nominal)):
+            try:
+                arms.append(TwoLinkArm(**{**defaults, **data.get(part, {})}))
+            except ValueError as exc:
+                raise ScenarioError(f"[plant.{part}] {exc}") from None
+        ctx.n, ctx.nominal, ctx.default_q0 = arms[0].n, arms[1], q0
+        return arms[0]
+
+    keys = {part: Key(TABLE, keys=dict.fromkeys(defaults, Key(NUMBER))) for part, defaults in (("true", true), ("nominal", nominal))}
+    return Variant(keys, build)
+
+
+def _plant_variants() -> dict[str, Variant]:
+    return {"two-link": _plant_variant(PAPER_TRUE, PAPER_NOMINAL, (1.0, 1.5)),
+            "cobot": _plant_variant(COBOT_TRUE, COBOT_NOMINAL, (1.0, 1.5))}
+
+
+#: extra checks of built controllers, beyond their constructors'
+_CONTROLLER_CHECKS: dict[str, Callable[[Controller], object]] = {"fcfsmc": lambda c: check_p_delta(c.p, c.delta)}
+
+
+def _controller_variant(cls) -> Variant:
+    """The keys of a law are its dataclass fields, their kind read from the default."""
+    keys = {}
+    for f in dataclasses.fields(cls):
+        if f.name == "model":
+            continue
+        if isinstance(f.default, bool):
+            keys[f.name] = Key(BOOL)
+        elif isinstance(f.default, str):
+            keys[f.name] = Key(STRING)
+        elif isinstance(f.default, tuple) or "tuple" in str(f.type):
+            keys[f.name] = Key(GAIN)
+        else:
+            keys[f.name] = Key(NUMBER)
+
+    def build(data: dict, ctx: Context):
+        values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+        try:
+            controller = cls(model=ctx.nominal, **values)
+            _CONTROLLER_CHECKS.get(cls.name, lambda c: None)(controller)
+        except (ValueError, TypeError) as exc:
+            raise ScenarioError(f"[controller] {exc}") from None
+        return controller
+
+    return Variant(keys, build)
+
+
+def _reference_variants() -> dict[str, Variant]:
+    return {
+        "paper": Variant({}, lambda data, ctx: paper_reference()),
+        "experiment": Variant({}, lambda data, ctx: experiment_reference()),
+        "constant": Variant({"value": Key(NUMBERS, per_joint=True)}, lambda data, ctx: constant_reference(data["value"]),
+                            required=("value",)),
+    }
+
+
+def _disturbance_variants() -> dict[str, Variant]:
+    return {
+        "none": Variant({}, lambda data, ctx: no_disturbance(ctx.n)),
+        "paper": Variant({"frequency": Key(STRING, choices=tuple(PAPER_DISTURBANCE_FREQUENCIES))},
+                         lambda data, ctx: paper_disturbance(data.get("frequency", "200pi"))),
+    }
+
+
+SCHEMA: dict[str, Table] = {
+    "plant": Table(selector="model", default="two-link", variants=_plant_variants),
+    "controller": Table(selector="type", default="fcfsmc",
+                        variants=lambda: {name: _controller_variant(cls) for name, cls in CONTROLLERS.items()}),
+    "reference": Table(selector="type", default="paper", variants=_reference_variants),
+    "disturbance": Table(selector="type", default="none", variants=_disturbance_variants),
+    "simulation": Table({
+        "t_final": Key(NUMBER), "dt": Key(NUMBER), "integrator": Key(STRING, choices=INTEGRATOR_NAMES),
+        "q0": Key(NUMBERS), "dq0": Key(NUMBERS), "control_period": Key(NUMBER),
+        "torque_limit": Key(GAIN, allow_inf=True), "settling_threshold": Key(NUMBER), "rtol": Key(NUMBER),
+        "atol": Key(NUMBER), "max_steps": Key(INTEGER), "divergence_limit": Key(NUMBER),
+    }),
+    "sensor": Table({"encoder_bits": Key(INTEGER), "velocity": Key(STRING, choices=("true", "difference")),
+                     "velocity_cutoff_hz": Key(NUMBER)}),
+    "output": Table({"every": Key(INTEGER)}),
 }
-SENSOR_KEYS: dict[str, Any] = {"encoder_bits": int, "velocity": str, "velocity_cutoff_hz": NUMBER}
-OUTPUT_KEYS: dict[str, Any] = {"every": int}
-PAPER_Q0 = [1.0, 1.5]
-#: plant models: both are the two-link form of eq. (68), with (true, nominal) defaults
-PLANT_MODELS = {"two-link": (PAPER_TRUE, PAPER_NOMINAL), "cobot": (COBOT_TRUE, COBOT_NOMINAL)}
+#: where each argument of simulate() lives in a scenario file
+_SCENARIO_NAMES = {"keep_every": "[output] every", "sensor": "[sensor]"}
+DEFAULT_EVERY = 10
+
+
+def scenario_name(key: str) -> str:
+    return _SCENARIO_NAMES.get(key, f"[simulation] {key}")
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading and building
+# ---------------------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """A fully built closed loop, ready to :meth:`run`."""
+    """A fully built and validated closed loop, ready to :meth:`run`."""
 
-    plant: TwoLinkArm
+    plant: Plant
     controller: Controller
     reference: Signal
     disturbance: Signal
     simulation: dict = field(default_factory=dict)
     sensor: Sensor | None = None
-    output_every: int = 10
+    output_every: int = DEFAULT_EVERY
 
     def run(self, progress=None, keep_every: int | None = None) -> SimulationResult:
         return simulate(self.plant, self.controller, self.reference, self.disturbance, sensor=self.sensor,
@@ -58,142 +205,117 @@ class Scenario:
 
 
 def load(path: str | Path) -> Scenario:
-    """Read and build a scenario file."""
+    """Read and build a scenario file; every failure is a :class:`ScenarioError` naming the file."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        raw = path.read_bytes()
     except FileNotFoundError:
         raise ScenarioError(f"scenario file not found: {path}") from None
+    except IsADirectoryError:
+        raise ScenarioError(f"scenario path is a directory, not a file: {path}") from None
+    except OSError as exc:
+        raise ScenarioError(f"cannot read scenario file {path}: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise ScenarioError(f"{path}: not UTF-8 text: byte {exc.start} (line {line}) is 0x{raw[exc.start]:02x}; "
+                            "save the file as UTF-8") from None
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
     return build(data)
 
 
 def build(data: dict) -> Scenario:
-    """Build a scenario from a parsed TOML mapping."""
-    _check_keys("", data, dict.fromkeys(TABLES, dict))
-    plant, model = _plant(data.get("plant", {}))
-    controller = _controller(data.get("controller", {}), model)
-    reference = _reference(data.get("reference", {}))
-    disturbance = _disturbance(data.get("disturbance", {}))
-    sim = dict(data.get("simulation", {}))
-    _check_keys("simulation", sim, SIMULATION_KEYS)
-    if "integrator" in sim and sim["integrator"] not in INTEGRATORS:
-        raise ScenarioError(f"[simulation] integrator must be one of {sorted(INTEGRATORS)}, got {sim['integrator']!r}")
-    sim.setdefault("q0", PAPER_Q0)
-    for key in ("q0", "dq0"):
-        if key in sim:
-            _number_list("simulation", key, sim[key])
-    sensor_data = data.get("sensor", {})
-    _check_keys("sensor", sensor_data, SENSOR_KEYS)
-    sensor = Sensor(**sensor_data) if sensor_data else None
-    out = data.get("output", {})
-    _check_keys("output", out, OUTPUT_KEYS)
-    every = out.get("every", 10)
-    if every < 1:
-        raise ScenarioError(f"[output] every must be >= 1, got {every}")
+    """Build a scenario from a parsed TOML mapping, checking every table and key."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"a scenario is a TOML document of tables, got {type(data).__name__}")
+    for name, value in data.items():
+        if name not in SCHEMA:
+            raise ScenarioError(f"unknown key {name!r}; valid tables: {', '.join(SCHEMA)}")
+        if not isinstance(value, dict):
+            raise ScenarioError(f"[{name}] must be a table, got {_got(value)}")
+    ctx = Context()
+    plant = _build_selected("plant", data.get("plant", {}), ctx)
+    controller = _build_selected("controller", data.get("controller", {}), ctx)
+    reference = _build_selected("reference", data.get("reference", {}), ctx)
+    disturbance = _build_selected("disturbance", data.get("disturbance", {}), ctx)
+    sim = _checked("simulation", data.get("simulation", {}), SCHEMA["simulation"].keys, ctx)
+    sim.setdefault("q0", list(ctx.default_q0))
+    sensor_data = _checked("sensor", data.get("sensor", {}), SCHEMA["sensor"].keys, ctx)
+    try:
+        sensor = Sensor(**sensor_data) if sensor_data else None
+    except ValueError as exc:
+        raise ScenarioError(f"[sensor] {exc}") from None
+    every = _checked("output", data.get("output", {}), SCHEMA["output"].keys, ctx).get("every", DEFAULT_EVERY)
+    try:
+        run = check_run(ctx.n, **sim, sensor=sensor, keep_every=every, continuous_law=controller.is_continuous,
+                        law_name=controller.name, name=scenario_name)
+        for table, signal in (("reference", reference), ("disturbance", disturbance)):
+            kind = data.get(table, {}).get("type", SCHEMA[table].default)
+            check_signal(f"[{table}] type {kind!r}", signal, ctx.n, run.t0, run.t_final)
+    except ScenarioError:
+        raise
+    except ParameterError as exc:
+        raise ScenarioError(str(exc)) from None
     return Scenario(plant, controller, reference, disturbance, sim, sensor, every)
 
 
-def _check_keys(table: str, data: dict, spec: dict) -> None:
-    where = f"[{table}] " if table else ""
+def _build_selected(table: str, data: dict, ctx: Context):
+    spec = SCHEMA[table]
+    variants = spec.variants()
+    choice = data.get(spec.selector, spec.default)
+    if not isinstance(choice, str) or choice not in variants:
+        raise ScenarioError(f"[{table}] {spec.selector} must be one of {', '.join(map(repr, variants))}, got {_got(choice)}")
+    variant = variants[choice]
+    values = {k: v for k, v in data.items() if k != spec.selector}
+    values = _checked(table, values, variant.keys, ctx, f" for {spec.selector} {choice!r}", spec.selector)
+    for key in variant.required:
+        if key not in values:
+            raise ScenarioError(f"[{table}] {key} is required for {spec.selector} {choice!r}")
+    return variant.build(values, ctx)
+
+
+def _checked(table: str, data: dict, keys: Mapping[str, Key], ctx: Context, which: str = "", selector: str | None = None) -> dict:
+    """The table's values after checking that every key is known and of the declared kind."""
     for key, value in data.items():
-        if key not in spec:
-            raise ScenarioError(f"{where}unknown key {key!r}; valid keys: {', '.join(spec)}")
-        _check_type(table, key, value, spec[key])
+        if key not in keys:
+            valid = ", ".join(([selector] if selector else []) + list(keys)) or "none"
+            raise ScenarioError(f"[{table}] unknown key {key!r}{which}; valid keys: {valid}")
+        _check_value(table, key, value, keys[key], ctx)
+    return dict(data)
 
 
-def _check_type(table: str, key: str, value, expected) -> None:
-    types = expected if isinstance(expected, tuple) else (expected,)
-    ok = isinstance(value, types) and not (isinstance(value, bool) and bool not in types)
+def _check_value(table: str, key: str, value, spec: Key, ctx: Context) -> None:
+    where = f"[{table}] {key}"
+    if spec.kind == TABLE:
+        if not isinstance(value, dict):
+            raise ScenarioError(f"{where} must be a table, got {_got(value)}")
+        _checked(f"{table}.{key}", value, spec.keys or {}, ctx)
+        return
+    if spec.kind == GAIN and not isinstance(value, list):
+        spec = dataclasses.replace(spec, kind=NUMBER)
+    ok = {NUMBER: _is_number, INTEGER: lambda v: isinstance(v, int) and not isinstance(v, bool),
+          STRING: lambda v: isinstance(v, str), BOOL: lambda v: isinstance(v, bool),
+          NUMBERS: lambda v: isinstance(v, list) and all(map(_is_number, v)),
+          GAIN: lambda v: isinstance(v, list) and all(map(_is_number, v))}[spec.kind](value)
     if not ok:
-        named = [t for t in types if not (t is int and float in types)]  # int and float read "a number"
-        names = " or ".join(_type_name(t) for t in named)
-        where = f"[{table}] " if table else ""
-        raise ScenarioError(f"{where}{key} must be {names}, got {type(value).__name__} {value!r}")
+        raise ScenarioError(f"{where} must be {_KIND_WORDS[spec.kind]}, got {_got(value)}")
+    if spec.choices and value not in spec.choices:
+        raise ScenarioError(f"{where} must be one of {', '.join(map(repr, spec.choices))}, got {value!r}")
+    numbers = value if isinstance(value, list) else [value] if spec.kind == NUMBER else []
+    if any(math.isnan(v) or (math.isinf(v) and not spec.allow_inf) for v in numbers):
+        raise ScenarioError(f"{where} must be finite{' or inf' if spec.allow_inf else ''}, got {value!r}")
+    if isinstance(value, list) and (spec.per_joint or spec.kind == GAIN) and ctx.n and len(value) != ctx.n:
+        raise ScenarioError(f"{where} must have {ctx.n} entries, one per joint, got {len(value)}: {value!r}")
 
 
-def _type_name(t) -> str:
-    return {int: "an integer", float: "a number", str: "a string", list: "a list", dict: "a table", bool: "true/false"}.get(t, t.__name__)
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _number_list(table: str, key: str, value) -> None:
-    if not all(isinstance(v, NUMBER) and not isinstance(v, bool) for v in value):
-        raise ScenarioError(f"[{table}] {key} must be a list of numbers, got {value!r}")
-
-
-def _plant(data: dict) -> tuple[TwoLinkArm, TwoLinkArm]:
-    _check_keys("plant", data, {"model": str, "true": dict, "nominal": dict})
-    model_name = data.get("model", "two-link")
-    if model_name not in PLANT_MODELS:
-        raise ScenarioError(f"[plant] model must be one of {', '.join(map(repr, PLANT_MODELS))}, got {model_name!r}")
-    parts = []
-    for key, defaults in zip(("true", "nominal"), PLANT_MODELS[model_name]):
-        given = data.get(key, {})
-        _check_keys(f"plant.{key}", given, dict.fromkeys(defaults, NUMBER))
-        try:
-            parts.append(TwoLinkArm(**{**defaults, **given}))
-        except ValueError as exc:
-            raise ScenarioError(f"[plant.{key}] {exc}") from None
-    return parts[0], parts[1]
-
-
-def _controller(data: dict, model: TwoLinkArm) -> Controller:
-    data = dict(data)
-    kind = data.pop("type", "fcfsmc")
-    if not isinstance(kind, str) or kind not in CONTROLLERS:
-        raise ScenarioError(f"[controller] type must be one of {', '.join(CONTROLLERS)}, got {kind!r}")
-    cls = CONTROLLERS[kind]
-    spec = {}
-    for f in dataclasses.fields(cls):
-        if f.name == "model":
-            continue
-        default = f.default
-        if isinstance(default, bool):
-            spec[f.name] = bool
-        elif isinstance(default, str):
-            spec[f.name] = str
-        elif isinstance(default, tuple) or f.type in ("float | tuple",):
-            spec[f.name] = (int, float, list)
-        else:
-            spec[f.name] = NUMBER
-    try:
-        _check_keys("controller", data, spec)
-    except ScenarioError as exc:
-        raise ScenarioError(f"{exc} (for type {kind!r})") from None
-    for key, value in data.items():
-        if isinstance(value, list):
-            _number_list("controller", key, value)
-            data[key] = tuple(value)
-    try:
-        return cls(model=model, **data)
-    except ValueError as exc:
-        raise ScenarioError(f"[controller] {exc}") from None
-
-
-def _reference(data: dict) -> Signal:
-    _check_keys("reference", data, {"type": str, "value": list})
-    kind = data.get("type", "paper")
-    if kind == "paper":
-        return paper_reference()
-    if kind == "experiment":
-        return experiment_reference()
-    if kind == "constant":
-        if "value" not in data:
-            raise ScenarioError("[reference] type 'constant' needs value = [q_d1, q_d2]")
-        _number_list("reference", "value", data["value"])
-        return constant_reference(data["value"])
-    raise ScenarioError(f"[reference] type must be 'paper', 'experiment' or 'constant', got {kind!r}")
-
-
-def _disturbance(data: dict) -> Signal:
-    _check_keys("disturbance", data, {"type": str, "frequency": str})
-    kind = data.get("type", "none")
-    if kind == "none":
-        return no_disturbance(2)
-    if kind == "paper":
-        freq = data.get("frequency", "200pi")
-        if freq not in PAPER_DISTURBANCE_FREQUENCIES:
-            raise ScenarioError(f"[disturbance] frequency must be one of {list(PAPER_DISTURBANCE_FREQUENCIES)}, got {freq!r}")
-        return paper_disturbance(freq)
-    raise ScenarioError(f"[disturbance] type must be 'none' or 'paper', got {kind!r}")
+def _got(value) -> str:
+    text = repr(value)
+    return f"{type(value).__name__} {text if len(text) <= 80 else text[:77] + '...'}"

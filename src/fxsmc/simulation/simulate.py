@@ -8,7 +8,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .._validation import ParameterError, check_choice, check_greater
+from .._validation import ParameterError
 from ..controllers import Controller
 from ..disturbances import no_disturbance
 from ..metrics import Metrics, new_accumulator
@@ -16,6 +16,7 @@ from ..plants import Plant
 from ..references import paper_reference
 from ..signals import Signal
 from . import _loop
+from .checks import check_run, check_signal
 from .result import SimulationDiverged, SimulationResult
 from .sensors import Sensor
 
@@ -45,9 +46,9 @@ def simulate(
     sensor: Sensor | None = None,
     settling_threshold: float = 1e-4,
     keep_every: int = 1,
-    rtol: float = 1e-8,
-    atol: float = 1e-10,
-    max_steps: int = 2_000_000,
+    rtol: float | None = None,
+    atol: float | None = None,
+    max_steps: int | None = None,
     divergence_limit: float = 1e6,
     t0: float = 0.0,
     progress: Callable[[float], None] | None = None,
@@ -55,22 +56,37 @@ def simulate(
 ) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` tracking ``reference`` (eq. 69 by default).
 
+    Every argument is checked before anything runs or is allocated (:mod:`.checks`, the same
+    checks as scenario files); a bad one raises :class:`~fxsmc.ParameterError` naming it.
+
     Parameters
     ----------
     plant : the true manipulator (eq. 9); the controller carries its own nominal model.
-    controller : any :class:`~fxsmc.controllers.Controller`.
-    reference, disturbance : signals of the plant's dimension (τ_d = 0 by default).
-    q0, dq0 : initial joint positions and velocities (dq0 = 0 by default).
-    t_final, dt : horizon and integration step in seconds. With ``integrator="dopri5"``, ``dt``
-        is the spacing of the uniform grid on which the dense output is sampled for metrics.
+    controller : any :class:`~fxsmc.controllers.Controller` whose model has the plant's n joints.
+    reference : q_d(t), a signal of n channels, finite over the run (default: eq. 69).
+    disturbance : τ_d(t) of eq. (9), n channels (default: 0).
+    q0 : initial joint positions, n finite values inside ``divergence_limit``.
+    dq0 : initial joint velocities (default: 0).
+    t_final : end of the run in seconds, > t0.
+    dt : integration step in seconds, 0 < dt <= t_final - t0. With ``integrator="dopri5"``, the
+        spacing of the uniform grid on which the dense output is sampled for the metrics.
     integrator : ``"euler"`` (semi-implicit), ``"rk4"`` (fixed step) or ``"dopri5"`` (adaptive
         Dormand-Prince 5(4) with error control ``rtol``/``atol``; continuous laws only).
-    control_period : zero-order-hold period of the law, a multiple of ``dt`` (default ``dt``,
-        as in the paper's Simulink runs).
-    torque_limit : symmetric saturation |τ_i| <= limit_i (scalar or per joint; None: none).
-    sensor : encoder quantisation and velocity differencing (None: exact state).
-    settling_threshold : |e_i| below which an error counts as settled (Table 3: 1e-4).
-    keep_every : keep every k-th sample in the result (metrics always use every sample).
+    control_period : zero-order-hold period of the law, a multiple of ``dt`` and at most the
+        horizon (default ``dt``, as in the paper's Simulink runs); not for ``"dopri5"``.
+    torque_limit : symmetric saturation |τ_i| <= limit_i, > 0 (scalar or per joint; inf or
+        None: no limit).
+    sensor : encoder quantisation and velocity differencing (None: the exact state); not for
+        ``"dopri5"``.
+    settling_threshold : |e_i| below which an error counts as settled (Table 3: 1e-4), > 0.
+    keep_every : keep every k-th sample in the result (the metrics always use every sample);
+        the stored samples may take at most ``checks.MAX_TRAJECTORY_BYTES`` (2 GiB).
+    rtol, atol : relative and absolute tolerances of ``"dopri5"`` (default 1e-8, 1e-10), > 0;
+        an error with the fixed-step integrators, which would ignore them.
+    max_steps : most accepted and rejected steps of ``"dopri5"`` (default 2e6), an integer >= 1;
+        an error with the fixed-step integrators.
+    divergence_limit : the run stops as diverged when some |q_i| or |q̇_i| exceeds it, > 0.
+    t0 : start time in seconds (default 0).
     progress : called with the completed fraction in [0, 1] while running.
     raise_on_divergence : raise :class:`SimulationDiverged` (carrying the partial result)
         instead of returning it with ``status="diverged"``.
@@ -78,28 +94,17 @@ def simulate(
     n = plant.n
     reference = paper_reference() if reference is None else reference
     disturbance = no_disturbance(n) if disturbance is None else disturbance
-    for what, obj in (("controller model", controller.model), ("reference", reference), ("disturbance", disturbance)):
-        if obj.n != n:
-            raise ParameterError(f"{what} has {obj.n} channels but the plant has {n} joints")
-    q0 = _vector("q0", q0, n)
-    dq0 = np.zeros(n) if dq0 is None else _vector("dq0", dq0, n)
-    check_greater("dt", dt, 0.0, "simulation step")
-    check_greater("t_final", t_final - t0, 0.0, "simulation horizon t_final - t0")
-    check_choice("integrator", integrator, tuple(INTEGRATORS), "simulation")
-    check_greater("settling_threshold", settling_threshold, 0.0, "Table 3")
-    if not (isinstance(keep_every, (int, np.integer)) and keep_every >= 1):
-        raise ParameterError(f"keep_every must be an integer >= 1, got {keep_every!r}")
-    sensor = Sensor() if sensor is None else sensor
-    if torque_limit is None:
-        tau_max = np.full(n, np.inf)
-    else:  # a scalar limit applies to every joint
-        tau_max = _vector("torque_limit", np.full(n, torque_limit) if np.ndim(torque_limit) == 0 else torque_limit, n)
-    if np.any(tau_max <= 0):
-        raise ParameterError(f"torque_limit must be > 0 on every joint, got {tau_max.tolist()}")
-    period = dt if control_period is None else float(control_period)
-    ctrl_every = int(round(period / dt))
-    if ctrl_every < 1 or abs(ctrl_every * dt - period) > 1e-9 * max(period, dt):
-        raise ParameterError(f"control_period must be a positive multiple of dt = {dt:g} s, got {period:g} s")
+    run = check_run(n, q0=q0, dq0=dq0, t0=t0, t_final=t_final, dt=dt, integrator=integrator,
+                    control_period=control_period, torque_limit=torque_limit, sensor=sensor,
+                    settling_threshold=settling_threshold, keep_every=keep_every, rtol=rtol, atol=atol,
+                    max_steps=max_steps, divergence_limit=divergence_limit,
+                    continuous_law=controller.is_continuous, law_name=controller.name)
+    if controller.model.n != n:
+        raise ParameterError(f"controller model has {controller.model.n} joints but the plant has {n}")
+    check_signal("reference", reference, n, run.t0, run.t_final)
+    check_signal("disturbance", disturbance, n, run.t0, run.t_final)
+    (q0, dq0, t0, t_final, dt, integrator, period, ctrl_every, tau_max, sensor, settling_threshold, keep_every,
+     rtol, atol, max_steps, divergence_limit, _) = run
 
     sys_ = (
         plant.kind, plant.params(),
@@ -169,15 +174,6 @@ def simulate(
     if status != "ok" and raise_on_divergence:
         raise SimulationDiverged(message, result)
     return result
-
-
-def _vector(name: str, value, n: int) -> np.ndarray:
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
-    if arr.shape != (n,):
-        raise ParameterError(f"{name} must have {n} entries, one per joint, got {arr.size}")
-    if not np.all(np.isfinite(arr)):
-        raise ParameterError(f"{name} must be finite, got {arr.tolist()}")
-    return arr
 
 
 def _result(rec: np.ndarray, n: int, metrics: Metrics, status: str, message: str, info: dict) -> SimulationResult:
