@@ -129,7 +129,7 @@ def test_result_decimation_and_csv(tmp_path, arm):
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        (dict(dt=-1.0), "dt must satisfy dt > 0"),
+        (dict(dt=-1.0), "dt must be > 0, got -1"),
         (dict(integrator="rk45"), "integrator must be one of"),
         (dict(control_period=1.5e-5), "control_period must be a positive multiple of dt"),
         (dict(q0=[1.0]), "q0 must have 2 entries"),

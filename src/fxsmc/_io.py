@@ -83,9 +83,19 @@ def check_output_folder(out: str | os.PathLike) -> Path:
     """The absolute output folder, after checking that a set can be written there: not an
     existing file, not under a file, in a writable folder, and, if it exists and holds files,
     an earlier fxsmc output set. Raises :class:`OutputError`."""
-    out = Path(os.path.abspath(out))
+    try:
+        return _check_output_folder(Path(os.path.abspath(out)))
+    except OutputError:
+        raise
+    except (OSError, ValueError) as exc:  # a name too long, a NUL byte, a permission on the way
+        raise OutputError(f"--out {out!s}: not a usable folder ({getattr(exc, 'strerror', None) or exc})") from None
+
+
+def _check_output_folder(out: Path) -> Path:
     if out.exists() and not out.is_dir():
         raise OutputError(f"--out {out} is an existing file, not a folder: give a folder")
+    if out.parent == out:
+        raise OutputError(f"--out {out} is a root folder: give a folder inside it")
     parent = out.parent
     while not parent.exists():
         parent = parent.parent
@@ -96,8 +106,6 @@ def check_output_folder(out: str | os.PathLike) -> Path:
     if out.is_dir() and any(out.iterdir()) and not (out / MARKER).is_file():
         raise OutputError(f"--out {out} is a folder of files that fxsmc did not write (no {MARKER} marker): "
                           "give a new or empty folder, or remove it first")
-    if out.parent == out:
-        raise OutputError(f"--out {out} is a root folder: give a folder inside it")
     return out
 
 

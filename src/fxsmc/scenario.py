@@ -213,8 +213,8 @@ def load(path: str | Path) -> Scenario:
         raise ScenarioError(f"scenario file not found: {path}") from None
     except IsADirectoryError:
         raise ScenarioError(f"scenario path is a directory, not a file: {path}") from None
-    except OSError as exc:
-        raise ScenarioError(f"cannot read scenario file {path}: {exc.strerror or exc}") from None
+    except (OSError, ValueError) as exc:  # permissions, a name too long, a NUL byte
+        raise ScenarioError(f"cannot read scenario file {path!s}: {getattr(exc, 'strerror', None) or exc}") from None
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
