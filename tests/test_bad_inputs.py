@@ -7,6 +7,7 @@ import json
 import os
 import re
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,7 +21,7 @@ from fxsmc.cli import app
 from fxsmc.metrics import metrics_from_samples
 from fxsmc.scenario import ScenarioError, build, load
 
-from _bad_cases import BASE, CASES, STRESS, merged
+from _bad_cases import CASES, STRESS, merged
 from _toml import dumps
 
 NAN, INF = float("nan"), float("inf")
@@ -183,13 +184,16 @@ def test_out_is_checked_before_the_run(tmp_path):
     assert afile.read_text() == "mine" and [p.name for p in foreign.iterdir()] == ["notes.txt"]
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
-def test_out_in_a_read_only_folder(tmp_path):
+def test_out_in_a_read_only_folder(tmp_path, monkeypatch):
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o555)
+    if os.geteuid() == 0:  # root may write anywhere: make the permission check see what a user would
+        import fxsmc._io
+
+        monkeypatch.setattr(fxsmc._io.os, "access", lambda path, mode: Path(path) != ro)
     res = run_cli(["simulate", write_scenario(tmp_path / "s.toml", {}), "--out", ro / "out"])
-    assert res.exit_code == 2 and "no write permission" in res.output
+    assert res.exit_code == 2 and f"cannot write in {ro} (no write permission)" in res.output
 
 
 def test_a_new_set_replaces_the_old_one_whole(tmp_path):

@@ -103,8 +103,11 @@ def simulate(
         raise ParameterError(f"controller model has {controller.model.n} joints but the plant has {n}")
     check_signal("reference", reference, n, run.t0, run.t_final)
     check_signal("disturbance", disturbance, n, run.t0, run.t_final)
-    (q0, dq0, t0, t_final, dt, integrator, period, ctrl_every, tau_max, sensor, settling_threshold, keep_every,
-     rtol, atol, max_steps, divergence_limit, _) = run
+    # the checked, normalised values under the names the run below uses
+    q0, dq0, t0, t_final, dt, integrator = run.q0, run.dq0, run.t0, run.t_final, run.dt, run.integrator
+    period, ctrl_every, tau_max, sensor = run.control_period, run.ctrl_every, run.tau_max, run.sensor
+    settling_threshold, keep_every, divergence_limit = run.settling_threshold, run.keep_every, run.divergence_limit
+    rtol, atol, max_steps = run.rtol, run.atol, run.max_steps
 
     sys_ = (
         plant.kind, plant.params(),
