@@ -22,4 +22,5 @@ __all__ = [
     "paper_disturbance", "no_disturbance",
     "simulate", "simulate_batch", "BatchResult", "SimulationResult", "SimulationDiverged", "Sensor", "Metrics",
     "settling_time_bound", "SettlingTimeBound",
+    "ParameterError",
 ]
