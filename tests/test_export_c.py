@@ -288,7 +288,7 @@ def test_example_loop_in_float_settles_close_to_double(tmp_path):
 @needs_cc
 def test_prefix_renames_public_names_and_files(tmp_path):
     export_c(EXAMPLE, tmp_path / "out", prefix="arm1")
-    files = sorted(p.name for p in (tmp_path / "out").iterdir())
+    files = sorted(p.name for p in (tmp_path / "out").iterdir() if not p.name.startswith("."))
     assert files == ["arm1_law.c", "arm1_law.h", "example_loop.c"]
     header = (tmp_path / "out" / "arm1_law.h").read_text()
     assert "#define ARM1_N 2" in header and "int arm1_control(double t" in header and "fxsmc" not in header.replace("fxsmc export-c", "")
@@ -350,9 +350,10 @@ def test_export_into_an_existing_folder_keeps_other_files(tmp_path):
     (out / "fxsmc_law.c").write_text("old")
     res = CliRunner().invoke(app, ["export-c", EXAMPLE, "--out", str(out)])
     assert res.exit_code == 0, res.output
-    assert sorted(p.name for p in out.iterdir()) == ["example_loop.c", "fxsmc_law.c", "fxsmc_law.h", "notes.txt"]
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == ["example_loop.c", "fxsmc_law.c",
+                                                                                 "fxsmc_law.h", "notes.txt"]
     assert (out / "notes.txt").read_text() == "mine" and "fxsmc_control" in (out / "fxsmc_law.c").read_text()
-    assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no temporary folder left
+    assert [p.name for p in tmp_path.iterdir() if p.name != ".out.lock"] == ["out"]  # no temporary folder left
 
 
 def test_output_set_moves_nothing_when_the_writer_fails(tmp_path):
@@ -365,4 +366,5 @@ def test_output_set_moves_nothing_when_the_writer_fails(tmp_path):
     assert list(tmp_path.iterdir()) == []
     with output_set(tmp_path / "out") as tmp:
         (tmp / "whole.c").write_text("int x;")
-    assert [p.name for p in tmp_path.iterdir()] == ["out"] and (tmp_path / "out" / "whole.c").exists()
+    assert [p.name for p in tmp_path.iterdir() if p.name != ".out.lock"] == ["out"]
+    assert (tmp_path / "out" / "whole.c").exists()

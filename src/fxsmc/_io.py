@@ -79,19 +79,20 @@ def save_figure(fig, path) -> Path:
     return atomic_write(path, lambda fh: fig.savefig(fh, format=path.suffix.lstrip(".") or "png", dpi=110), mode="wb")
 
 
-def check_output_folder(out: str | os.PathLike) -> Path:
+def check_output_folder(out: str | os.PathLike, keep_others: bool = False) -> Path:
     """The absolute output folder, after checking that a set can be written there: not an
     existing file, not under a file, in a writable folder, and, if it exists and holds files,
-    an earlier fxsmc output set. Raises :class:`OutputError`."""
+    an earlier fxsmc output set (unless ``keep_others``: then its other files are kept, so any
+    folder will do). Raises :class:`OutputError`."""
     try:
-        return _check_output_folder(Path(os.path.abspath(out)))
+        return _check_output_folder(Path(os.path.abspath(out)), keep_others)
     except OutputError:
         raise
     except (OSError, ValueError) as exc:  # a name too long, a NUL byte, a permission on the way
         raise OutputError(f"--out {out!s}: not a usable folder ({getattr(exc, 'strerror', None) or exc})") from None
 
 
-def _check_output_folder(out: Path) -> Path:
+def _check_output_folder(out: Path, keep_others: bool) -> Path:
     if out.exists() and not out.is_dir():
         raise OutputError(f"--out {out} is an existing file, not a folder: give a folder")
     if out.parent == out:
@@ -103,7 +104,7 @@ def _check_output_folder(out: Path) -> Path:
         raise OutputError(f"--out {out} is under {parent}, which is a file, not a folder")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise OutputError(f"--out {out}: cannot write in {parent} (no write permission)")
-    if out.is_dir() and any(out.iterdir()) and not (out / MARKER).is_file():
+    if not keep_others and out.is_dir() and any(out.iterdir()) and not (out / MARKER).is_file():
         raise OutputError(f"--out {out} is a folder of files that fxsmc did not write (no {MARKER} marker): "
                           "give a new or empty folder, or remove it first")
     return out
@@ -119,7 +120,7 @@ def output_set(out: str | os.PathLike, keep_others: bool = False) -> Iterator[Pa
     default the new set replaces the old entirely. If the block raises (or the process is
     killed), ``out`` is left as it was.
     """
-    out = check_output_folder(out)
+    out = check_output_folder(out, keep_others)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
     try:
@@ -127,7 +128,7 @@ def output_set(out: str | os.PathLike, keep_others: bool = False) -> Iterator[Pa
         (tmp / MARKER).write_text("an fxsmc output set: replaced whole by the next run into this folder\n")
         os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp creates 0700
         with _locked(out.parent / f".{out.name}.lock"):
-            check_output_folder(out)  # it may have changed during the run
+            check_output_folder(out, keep_others)  # it may have changed during the run
             if keep_others and out.is_dir():
                 _carry_over(out, tmp)
             _swap_into_place(tmp, out)

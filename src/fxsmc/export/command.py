@@ -66,7 +66,7 @@ def export_c(scenario_path: str | os.PathLike, out: str | os.PathLike, precision
         raise ExportError(str(exc)) from None
     files = render(scenario, precision, prefix)
     try:
-        with output_set(out) as tmp:
+        with output_set(out, keep_others=True) as tmp:  # a firmware folder keeps its other files
             for name, text in files.items():
                 (tmp / name).write_text(text)
     except OSError as exc:

@@ -186,7 +186,7 @@ def simulate(
         if progress:
             progress(1.0)
         info.update(accepted_steps=int(counters[0]), rejected_steps=int(counters[1]), rhs_evaluations=int(counters[2]),
-                    rtol=rtol, atol=atol)
+                    rtol=cfg.rtol, atol=cfg.atol)
     else:
         n_steps = n_samples - 1
         chunks = 40 if progress else 1
