@@ -1,0 +1,262 @@
+"""MuJoCo as an independent plant: the same URDF, parsed and integrated by someone else's code.
+
+:func:`mujoco_model` builds the MuJoCo model of a :class:`~fxsmc.plants.robot.RobotArm` from
+its URDF: meshes stripped (no visual or collision geometry), locked joints made fixed at their
+values, the payload a welded body with the point mass at ``payload_com`` on the last arm joint's
+link, link masses and inertias times ``mass_scale``, the armature as ``dof_armature``, viscous
+friction as ``dof_damping``, the smoothed Coulomb friction fc tanh(q̇/eps) (and any disturbance)
+as a passive force, every constraint off (contacts, joint limits, MuJoCo's own friction loss),
+gravity the RobotArm's. :func:`simulate_mujoco` lets MuJoCo integrate it (RK4 at step dt)
+while fxsmc's law runs each control period and is held in between (zero-order hold).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import ParameterError, check_greater
+from ..metrics import metrics_from_samples
+from ..plants.robot import RobotArm
+from ..plants.robot_model import PRISMATIC, block_view
+from ..simulation.result import SimulationResult
+
+PAYLOAD_BODY = "fxsmc_payload"
+# MuJoCo needs a body with mass to have some rotational inertia; a point mass gets this much
+# (kg m^2), far below what the agreement tests resolve
+_POINT_INERTIA = 1e-12
+
+
+def _mujoco():
+    try:
+        import mujoco
+    except ImportError as exc:  # pragma: no cover - exercised only without the extra
+        raise ImportError("the MuJoCo engine needs MuJoCo: pip install 'fxsmc[mujoco]'") from exc
+    return mujoco
+
+
+@dataclass(frozen=True, eq=False)
+class MujocoPlant:
+    """A compiled MuJoCo model and the map from the RobotArm's joint order to MuJoCo's."""
+
+    model: object
+    qpos: np.ndarray  # qpos address of RobotArm joint i
+    dof: np.ndarray  # dof address of RobotArm joint i
+
+    def state(self, data) -> tuple[np.ndarray, np.ndarray]:
+        return data.qpos[self.qpos].copy(), data.qvel[self.dof].copy()
+
+    def set_state(self, data, q, dq) -> None:
+        data.qpos[self.qpos] = q
+        data.qvel[self.dof] = dq
+
+    def terms(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
+        """MuJoCo's M(q) (``mj_fullM``) and bias C(q, q̇) q̇ + G(q) (``qfrc_bias``), in the
+        RobotArm's joint order."""
+        mujoco = _mujoco()
+        data = mujoco.MjData(self.model)
+        self.set_state(data, q, dq)
+        mujoco.mj_forward(self.model, data)
+        M = np.zeros((self.model.nv, self.model.nv))
+        if hasattr(data, "qM"):  # MuJoCo 3: mj_fullM(m, dst, qM)
+            mujoco.mj_fullM(self.model, M, data.qM)
+        else:  # MuJoCo 4: mj_fullM(m, d, dst)
+            mujoco.mj_fullM(self.model, data, M)
+        return M[np.ix_(self.dof, self.dof)], data.qfrc_bias[self.dof].copy()
+
+
+def _rpy_matrix(rpy) -> np.ndarray:
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _matrix_rpy(R) -> tuple[float, float, float]:
+    pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
+    if abs(R[2, 0]) < 1.0 - 1e-12:
+        return math.atan2(R[2, 1], R[2, 2]), pitch, math.atan2(R[1, 0], R[0, 0])
+    return 0.0, pitch, math.atan2(-R[0, 1], R[1, 1])  # gimbal lock: roll folded into yaw
+
+
+def _axis_rotation(axis, angle) -> np.ndarray:
+    a = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
+
+
+def _floats(text, default):
+    return np.array([float(x) for x in text.split()]) if text else np.array(default, float)
+
+
+def urdf_for_mujoco(plant: RobotArm) -> str:
+    """The plant's URDF as MuJoCo should read it (see the module docstring)."""
+    if plant.urdf is None:
+        raise ParameterError("the MuJoCo engine builds its model from the URDF; this RobotArm has none (build it with from_urdf or example)")
+    root = ET.parse(plant.urdf).getroot()
+    for parent in root.iter():
+        for child in list(parent):
+            if child.tag in ("visual", "collision", "transmission", "gazebo"):
+                parent.remove(child)
+    joints = {j.get("name"): j for j in root.findall("joint")}
+    for name, value in plant.locked_joints:
+        joint = joints[name]
+        kind = joint.get("type")
+        joint.set("type", "fixed")
+        if value == 0.0:
+            continue
+        origin = joint.find("origin")
+        if origin is None:
+            origin = ET.SubElement(joint, "origin")
+        axis_el = joint.find("axis")
+        axis = _floats(axis_el.get("xyz") if axis_el is not None else None, (1, 0, 0))
+        R = _rpy_matrix(_floats(origin.get("rpy"), (0, 0, 0)))
+        xyz = _floats(origin.get("xyz"), (0, 0, 0))
+        if kind == "prismatic":
+            xyz = xyz + R @ (axis / np.linalg.norm(axis) * value)
+        else:
+            R = R @ _axis_rotation(axis, value)
+        origin.set("xyz", " ".join(repr(float(x)) for x in xyz))
+        origin.set("rpy", " ".join(repr(x) for x in _matrix_rpy(R)))
+    if plant.payload_mass > 0:
+        last = joints[plant.joint_names[-1]].find("child").get("link")
+        c = plant.payload_com
+        i = _POINT_INERTIA
+        ET.SubElement(root, "link", name=PAYLOAD_BODY).append(ET.fromstring(
+            f'<inertial><origin xyz="{c[0]!r} {c[1]!r} {c[2]!r}"/><mass value="{plant.payload_mass!r}"/>'
+            f'<inertia ixx="{i}" ixy="0" ixz="0" iyy="{i}" iyz="0" izz="{i}"/></inertial>'))
+        ET.SubElement(root, "joint", name=PAYLOAD_BODY, type="fixed").extend(
+            [ET.fromstring(f'<parent link="{last}"/>'), ET.fromstring(f'<child link="{PAYLOAD_BODY}"/>')])
+    ET.SubElement(root, "mujoco").append(ET.fromstring('<compiler discardvisual="true" fusestatic="false" balanceinertia="false"/>'))
+    return ET.tostring(root, encoding="unicode")
+
+
+def mujoco_model(plant: RobotArm, dt: float = 1e-3) -> MujocoPlant:
+    """The MuJoCo model of the true plant ``plant``, integrator RK4 at timestep ``dt``."""
+    mujoco = _mujoco()
+    try:
+        model = mujoco.MjModel.from_xml_string(urdf_for_mujoco(plant))
+    except ValueError as exc:
+        raise ParameterError(f"MuJoCo cannot read the URDF of {plant.name!r}: {exc}") from None
+    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) for name in plant.joint_names]
+    if min(ids) < 0 or model.njnt != plant.n:
+        raise ParameterError(f"MuJoCo's joints {[model.joint(j).name for j in range(model.njnt)]} do not match the RobotArm's {plant.joint_names}")
+    qpos = np.array([model.jnt_qposadr[j] for j in ids])
+    dof = np.array([model.jnt_dofadr[j] for j in ids])
+    par = plant.params()
+    payload = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, PAYLOAD_BODY)
+    for b in range(1, model.nbody):
+        if b != payload:
+            model.body_mass[b] *= plant.mass_scale
+            model.body_inertia[b] *= plant.mass_scale
+    for i in range(plant.n):
+        model.dof_armature[dof[i]] = block_view(par, "armature", i)[0]
+        model.dof_damping[dof[i]] = block_view(par, "friction_viscous", i)[0]
+        model.dof_frictionloss[dof[i]] = 0.0
+        if block_view(par, "type", i)[0] == PRISMATIC and model.jnt_type[ids[i]] != mujoco.mjtJoint.mjJNT_SLIDE:
+            raise ParameterError(f"joint {plant.joint_names[i]!r} is prismatic in Pinocchio but not in MuJoCo")
+    model.opt.gravity[:] = block_view(par, "gravity")
+    model.opt.timestep = dt
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT) | int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    return MujocoPlant(model, qpos, dof)
+
+
+def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *, q0, dq0=None, t_final: float, dt: float,
+                    control_period: float | None = None, torque_limit=None, settling_threshold: float = 1e-4,
+                    keep_every: int = 1) -> SimulationResult:
+    """Closed loop with MuJoCo integrating the true ``plant`` (RK4, step ``dt``).
+
+    ``controller.realtime()`` gives the law; it is evaluated at t = k·``control_period`` on
+    MuJoCo's state and ``reference.evaluate(t)``, saturated to ``torque_limit`` and held as
+    ``qfrc_applied`` until the next control instant. The disturbance τ_d(t) is evaluated at
+    each RK4 stage, as in fxsmc's compiled loop. Samples are taken at every step; metrics use
+    all of them, the result keeps every ``keep_every``-th.
+    """
+    mujoco = _mujoco()
+    n = plant.n
+    q0 = np.asarray(q0, dtype=float)
+    dq0 = np.zeros(n) if dq0 is None else np.asarray(dq0, dtype=float)
+    for name, v in (("q0", q0), ("dq0", dq0)):
+        if v.shape != (n,) or not np.all(np.isfinite(v)):
+            raise ParameterError(f"{name} must have {n} finite entries, one per joint, got {np.shape(v)}")
+    for what, obj in (("reference", reference), ("disturbance", disturbance)):
+        if obj is not None and obj.n != n:
+            raise ParameterError(f"{what} has {obj.n} channels but the plant has {n} joints")
+    check_greater("dt", dt, 0.0, "simulation step")
+    check_greater("t_final", t_final, 0.0, "simulation horizon")
+    period = dt if control_period is None else float(control_period)
+    every = int(round(period / dt))
+    if every < 1 or abs(every * dt - period) > 1e-9 * max(period, dt):
+        raise ParameterError(f"control_period must be a positive multiple of dt = {dt:g} s, got {period:g} s")
+    if not (isinstance(keep_every, (int, np.integer)) and keep_every >= 1):
+        raise ParameterError(f"keep_every must be an integer >= 1, got {keep_every!r}")
+    tau_max = np.full(n, np.inf) if torque_limit is None else np.broadcast_to(np.asarray(torque_limit, float), (n,)).copy()
+    if np.any(tau_max <= 0):
+        raise ParameterError(f"torque_limit must be > 0 on every joint, got {tau_max.tolist()}")
+
+    mj = mujoco_model(plant, dt)
+    data = mujoco.MjData(mj.model)
+    mj.set_state(data, q0, dq0)
+    rt = controller.realtime()
+    par = plant.params()
+    fc = np.array([block_view(par, "friction_coulomb", i)[0] for i in range(n)])
+    eps = block_view(par, "friction_smoothing")[0]
+
+    def passive(model, d):  # Coulomb friction and τ_d at the stage's time and velocity
+        f = -fc * np.tanh(d.qvel[mj.dof] / eps)
+        if disturbance is not None:
+            f = f + disturbance.evaluate(d.time)[0]
+        d.qfrc_passive[mj.dof] += f
+
+    steps = int(math.floor(t_final / dt + 1e-9))
+    t = np.arange(steps + 1) * dt
+    rec = {k: np.empty((steps + 1, n)) for k in ("q", "dq", "q_d", "dq_d", "s", "tau", "p0", "p1", "p2")}
+    tau = np.zeros(n)
+    saturated = np.zeros(n)
+    use_callback = bool(np.any(fc != 0.0)) or disturbance is not None
+    if use_callback:
+        mujoco.set_mjcb_passive(passive)
+    status, message = "ok", ""
+    try:
+        for k in range(steps + 1):
+            q, dq = mj.state(data)
+            q_d, dq_d, ddq_d = reference.evaluate(t[k])
+            if k % every == 0:
+                command = rt(t[k], q, dq, q_d, dq_d, ddq_d)
+                saturated += np.abs(command) >= tau_max
+                tau = np.clip(command, -tau_max, tau_max)
+                s, parts = rt.s.copy(), rt.parts.copy()
+            for key, v in (("q", q), ("dq", dq), ("q_d", q_d), ("dq_d", dq_d), ("s", s), ("tau", tau),
+                           ("p0", parts[0]), ("p1", parts[1]), ("p2", parts[2])):
+                rec[key][k] = v
+            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
+                status, message = "diverged", f"simulation diverged at t = {t[k]:.6g} s: the state became non-finite"
+                steps = k
+                break
+            if k == steps:
+                break
+            data.qfrc_applied[mj.dof] = tau
+            data.time = t[k]
+            mujoco.mj_step(mj.model, data)
+    finally:
+        if use_callback:
+            mujoco.set_mjcb_passive(None)
+    last = steps + 1
+    metrics = metrics_from_samples(t[:last], rec["q"][:last] - rec["q_d"][:last], rec["tau"][:last], settling_threshold)
+    metrics = dataclasses.replace(metrics, saturated_fraction=(saturated / (steps // every + 1)).tolist())
+    keep = slice(0, last, keep_every)
+    return SimulationResult(
+        t=t[keep], q=rec["q"][keep], dq=rec["dq"][keep], q_d=rec["q_d"][keep], dq_d=rec["dq_d"][keep], s=rec["s"][keep],
+        tau=rec["tau"][keep], tau_parts=np.stack([rec["p0"][keep], rec["p1"][keep], rec["p2"][keep]]), metrics=metrics,
+        status=status, message=message,
+        info=dict(engine="mujoco", integrator="rk4", dt=dt, control_period=period, t_final=t_final, n=n, keep_every=keep_every),
+    )
+
+
+__all__ = ["MujocoPlant", "mujoco_model", "simulate_mujoco", "urdf_for_mujoco"]

@@ -1,0 +1,94 @@
+"""MuJoCo, reading the same URDF, against the compiled RobotArm kernels: M(q), the bias forces,
+and a closed loop."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pinocchio")
+pytest.importorskip("example_robot_data")
+pytest.importorskip("mujoco")
+
+from fxsmc.engines.mujoco import mujoco_model, simulate_mujoco  # noqa: E402
+from fxsmc.plants.robot import RobotArm  # noqa: E402
+from fxsmc.references import constant_reference  # noqa: E402
+from fxsmc.signals import SeriesSignal, Term  # noqa: E402
+
+# measured: 2e-15 for the URDF as it is; 1.5e-12 with the payload, whose point mass MuJoCo
+# needs to give a 1e-12 kg m^2 rotational inertia
+TOL = 1e-10
+UNCERTAIN = dict(armature=0.1, payload_mass=1.5, payload_com=(0.01, -0.02, 0.1), mass_scale=1.2)
+
+
+@pytest.mark.parametrize("options", [{}, UNCERTAIN], ids=["urdf", "uncertain"])
+@pytest.mark.parametrize("name", ["panda", "ur5"])
+def test_mass_matrix_and_bias_agree_with_mujoco(name, options):
+    robot = RobotArm.example(name, **options)
+    mj = mujoco_model(robot)
+    rng = np.random.default_rng(11)
+    lo, hi = robot.position_limits
+    for _ in range(20):
+        q, dq = rng.uniform(lo, hi), rng.normal(0, 2, robot.n)
+        M, cq, g = robot.terms(q, dq)
+        M_mj, bias_mj = mj.terms(q, dq)
+        assert np.abs(M - M_mj).max() < TOL * np.abs(M).max()
+        assert np.abs(cq + g - bias_mj).max() < TOL * np.abs(cq + g).max()
+
+
+class GravityPD:
+    """τ = G0(q) - Kp e - Kd ė on the nominal model: a law written here in Python, so that the
+    test needs nothing of the compiled controllers."""
+
+    def __init__(self, model, kp=200.0, kd=20.0):
+        self.model, self.kp, self.kd = model, kp, kd
+
+    def realtime(self):
+        law = self
+
+        class Realtime:
+            s = np.zeros(law.model.n)
+            parts = np.zeros((3, law.model.n))
+
+            def __call__(self, t, q, dq, q_d, dq_d, ddq_d):
+                g0 = law.model.gravity(q)
+                self.parts[0], self.parts[1] = g0, -law.kp * (q - q_d) - law.kd * (dq - dq_d)
+                self.s = dq - dq_d
+                return self.parts[0] + self.parts[1]
+
+        return Realtime()
+
+
+def rk4_reference(robot, controller, reference, disturbance, q0, t_final, dt):
+    """The same loop integrated by the compiled kernels: RK4, the law held over each step."""
+    rt = controller.realtime()
+    q, dq = np.array(q0, float), np.zeros(robot.n)
+    for k in range(int(round(t_final / dt))):
+        t = k * dt
+        q_d, dq_d, ddq_d = reference.evaluate(t)
+        tau = rt(t, q, dq, q_d, dq_d, ddq_d).copy()
+
+        def f(ts, x, v):
+            return v, robot.forward_dynamics(x, v, tau, disturbance.evaluate(ts)[0])
+
+        k1 = f(t, q, dq)
+        k2 = f(t + dt / 2, q + dt / 2 * k1[0], dq + dt / 2 * k1[1])
+        k3 = f(t + dt / 2, q + dt / 2 * k2[0], dq + dt / 2 * k2[1])
+        k4 = f(t + dt, q + dt * k3[0], dq + dt * k3[1])
+        q = q + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+        dq = dq + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+    return q, dq
+
+
+def test_closed_loop_agrees_with_the_compiled_plant():
+    robot = RobotArm.example("ur5", **UNCERTAIN, friction_viscous=0.5, friction_coulomb=0.8, friction_smoothing=0.05)
+    controller = GravityPD(robot.nominal())
+    q0 = [0.3, -1.2, 1.4, -0.5, 0.8, 0.1]
+    reference = constant_reference([0.0, -1.0, 1.2, -0.3, 0.6, 0.0])
+    disturbance = SeriesSignal(offset=(0.0,) * 6, terms=(Term(1, "sin", 2.0, 30.0),))
+    t_final, dt = 0.1, 1e-3
+    result = simulate_mujoco(robot, controller, reference, disturbance, q0=q0, t_final=t_final, dt=dt)
+    q, dq = rk4_reference(robot, controller, reference, disturbance, q0, t_final, dt)
+    assert result.t[-1] == pytest.approx(t_final)
+    assert np.abs(result.q[-1] - q).max() < 1e-10  # measured 1.3e-14
+    assert np.abs(result.dq[-1] - dq).max() < 1e-9  # measured 8.6e-13
+    assert np.abs(result.q[-1] - result.q[0]).max() > 1e-2  # the arm did move
+    assert result.metrics.samples == 101
