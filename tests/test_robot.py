@@ -10,7 +10,9 @@ pytest.importorskip("example_robot_data")
 from fxsmc import TwoLinkArm  # noqa: E402
 from fxsmc._validation import ParameterError  # noqa: E402
 from fxsmc.plants import robot_model as layout  # noqa: E402
-from fxsmc.plants.rigid_body import WORK, WORK_STRIDE, robot_forward, robot_inverse, robot_terms, robot_workspace_size  # noqa: E402
+from fxsmc.plants.rigid_body import (  # noqa: E402
+    WORK, WORK_STRIDE, robot_forward, robot_inverse, robot_mass_matrix, robot_terms, robot_workspace_size,
+)  # noqa: E402
 from fxsmc.plants.robot import EXAMPLES, RobotArm, canonical_model, example_urdf, load_urdf  # noqa: E402
 
 TOL = 1e-10
@@ -64,6 +66,14 @@ def test_packed_array_follows_the_declaration():
     assert robot_workspace_size(n) == n * sum(b.size for b in WORK) == n * WORK_STRIDE
 
 
+def test_docs_describe_every_block():
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "robots.md").read_text()
+    for block in layout.HEADER + layout.JOINT:
+        assert f"`{block.name}`" in text, block.name
+
+
 # --- agreement with Pinocchio -----------------------------------------------------------------
 @pytest.mark.parametrize("variant", VARIANTS)
 @pytest.mark.parametrize("name", EXAMPLES)
@@ -78,6 +88,9 @@ def test_kernels_agree_with_pinocchio(robots, name, variant):
         M_pin = pin.crba(model, data, q).copy()
         M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T
         assert rel(M, M_pin) < TOL
+        M_alone = np.empty_like(M)
+        robot_mass_matrix(robot.params(), q, M_alone, np.empty(robot_workspace_size(robot.n)))
+        assert rel(M_alone, M_pin) < TOL
         assert rel(cq + g, pin.nonLinearEffects(model, data, q, dq)) < TOL
         assert rel(g, pin.computeGeneralizedGravity(model, data, q)) < TOL
         assert rel(robot.inverse_dynamics(q, dq, ddq), pin.rnea(model, data, q, dq, ddq)) < TOL

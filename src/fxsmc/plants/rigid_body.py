@@ -314,6 +314,13 @@ def robot_terms(par, q, dq, M, cq, g, work):
 
 
 @kernel
+def robot_mass_matrix(par, q, M, work):
+    """M(q) alone, by CRBA (armature included)."""
+    _placements(par, q, work)
+    _crba(par, M, work)
+
+
+@kernel
 def robot_inverse(par, q, dq, ddq, tau, work):
     """τ = M(q) q̈ + C(q, q̇) q̇ + G(q) + τ_f(q̇) by RNEA (eq. 9)."""
     n = int(par[H_N])
@@ -515,4 +522,4 @@ def _mul3(X, Y):
             X[6] * Y[0] + X[7] * Y[3] + X[8] * Y[6], X[6] * Y[1] + X[7] * Y[4] + X[8] * Y[7], X[6] * Y[2] + X[7] * Y[5] + X[8] * Y[8])
 
 
-__all__ = ["robot_terms", "robot_inverse", "robot_forward", "robot_workspace_size", "WORK"]
+__all__ = ["robot_terms", "robot_mass_matrix", "robot_inverse", "robot_forward", "robot_workspace_size", "WORK"]
