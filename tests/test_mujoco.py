@@ -34,6 +34,20 @@ def test_mass_matrix_and_bias_agree_with_mujoco(name, options):
         assert np.abs(cq + g - bias_mj).max() < TOL * np.abs(cq + g).max()
 
 
+@pytest.mark.parametrize("name, locked", [("ur5", {"wrist_3_joint": 0.7, "elbow_joint": -1.1}),
+                                          ("panda", {"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.03, "panda_joint7": 0.4})])
+def test_joints_locked_at_values_agree_with_mujoco(name, locked):
+    robot = RobotArm.example(name, locked_joints=locked, payload_mass=0.5)
+    mj = mujoco_model(robot)
+    rng = np.random.default_rng(4)
+    for _ in range(10):
+        q, dq = rng.uniform(-1, 1, robot.n), rng.normal(0, 2, robot.n)
+        M, cq, g = robot.terms(q, dq)
+        M_mj, bias_mj = mj.terms(q, dq)
+        assert np.abs(M - M_mj).max() < TOL * np.abs(M).max()
+        assert np.abs(cq + g - bias_mj).max() < TOL * np.abs(cq + g).max()
+
+
 class GravityPD:
     """τ = G0(q) - Kp e - Kd ė on the nominal model: a law written here in Python, so that the
     test needs nothing of the compiled controllers."""

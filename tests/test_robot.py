@@ -97,6 +97,26 @@ def test_kernels_agree_with_pinocchio(robots, name, variant):
         assert rel(robot.forward_dynamics(q, dq, tau), pin.aba(model, data, q, dq, tau)) < TOL
 
 
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_tree_with_prismatic_joints_agrees_with_pinocchio(variant):
+    """The Panda with its fingers free: 9 joints, two prismatic ones (one about a general axis)
+    on the same parent, a tree."""
+    robot = RobotArm.example("panda", locked_joints=(), **VARIANTS[variant])
+    model = robot.pinocchio_model()
+    assert robot.n == 9 and model.parents[8] == model.parents[9] == 7
+    assert {model.joints[i].shortname() for i in (8, 9)} == {"JointModelPY", "JointModelPrismaticUnaligned"}
+    data = model.createData()
+    rng = np.random.default_rng(8)
+    for _ in range(20):
+        q, dq, ddq, tau = random_state(robot, rng)
+        M, cq, g = robot.terms(q, dq)
+        M_pin = pin.crba(model, data, q).copy()
+        assert rel(M, np.triu(M_pin) + np.triu(M_pin, 1).T) < TOL
+        assert rel(cq + g, pin.nonLinearEffects(model, data, q, dq)) < TOL
+        assert rel(robot.inverse_dynamics(q, dq, ddq), pin.rnea(model, data, q, dq, ddq)) < TOL
+        assert rel(robot.forward_dynamics(q, dq, tau), pin.aba(model, data, q, dq, tau)) < TOL
+
+
 def test_true_plant_carries_the_uncertainty_and_nominal_drops_it(robots):
     true = robots[("panda", "uncertain")]
     plain = robots[("panda", "urdf")].pinocchio_model()

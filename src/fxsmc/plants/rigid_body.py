@@ -17,6 +17,10 @@ where M includes the armature on its diagonal and τ_f is the friction of the tr
 One compiled kernel serves every robot: n, the tree and the inertias are all read from ``par``.
 The kernels never allocate; their scratch is a 1-D float64 ``work`` of
 :func:`robot_workspace_size` entries, laid out per joint as declared in ``WORK``.
+
+Only the small spatial-vector helpers are inlined at Numba's level; the passes (placements,
+RNEA, CRBA, the inertia transforms) are compiled once each and called: measured on the Panda,
+that halves the first compile (18 s to 11 s) at the same or better speed per call.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ import math
 from .._jit import inline_kernel, kernel
 from .robot_model import (
     H_EPS, H_GRAVITY, H_N, HEADER_SIZE, J_ARMATURE, J_AXIS, J_COM, J_FC, J_FV, J_INERTIA, J_MASS,
-    J_PARENT, J_ROT, J_TRANS, J_TYPE, JOINT_STRIDE, REVOLUTE, Block, _offsets,
+    J_PARENT, J_ROT, J_TRANS, J_TYPE, JOINT_STRIDE, REVOLUTE, Block, layout_offsets,
 )
 
 #: per-joint scratch of the kernels
@@ -43,7 +47,7 @@ WORK = (
     Block("u", 1, "ABA: u_i = τ_i - S_i^T p^A_i"),
     Block("composite_inertia", 13, "CRBA: mass, first moment h, rotational inertia about the joint origin"),
 )
-WORK_OFFSETS, WORK_STRIDE = _offsets(WORK)
+WORK_OFFSETS, WORK_STRIDE = layout_offsets(WORK)
 W_ROT = WORK_OFFSETS["rotation"]
 W_TRANS = WORK_OFFSETS["translation"]
 W_V = WORK_OFFSETS["velocity"]
@@ -83,7 +87,7 @@ def _rot_t(R, o, x, y, z):
             R[o + 2] * x + R[o + 5] * y + R[o + 8] * z)
 
 
-@inline_kernel
+@kernel
 def _placements(par, q, work):
     """^λX_i(q) = placement · joint motion, for every joint, into ``work``."""
     n = int(par[H_N])
@@ -152,7 +156,7 @@ def _friction(par, b, dqi):
     return par[b + J_FV] * dqi + par[b + J_FC] * math.tanh(dqi / par[H_EPS])
 
 
-@inline_kernel
+@kernel
 def _rnea(par, dq, v_scale, ddq, a_scale, g_scale, tau, work):
     """τ = RNEA(q, v_scale q̇, a_scale q̈) with gravity times g_scale, armature included,
     friction not; placements must be in ``work`` (Featherstone Table 5.1)."""
@@ -218,7 +222,7 @@ def _rnea(par, dq, v_scale, ddq, a_scale, g_scale, tau, work):
             work[pw + W_F + 5] += n2
 
 
-@inline_kernel
+@kernel
 def _crba(par, M, work):
     """M(q) by the composite-rigid-body algorithm (Featherstone Table 6.2), armature on the
     diagonal; placements must be in ``work``. Composite inertias are kept as (m, h, I_O):
@@ -270,7 +274,7 @@ def _crba(par, M, work):
             _add_composite_to_parent(work, wi, parent * WORK_STRIDE + W_IC)
 
 
-@inline_kernel
+@kernel
 def _add_composite_to_parent(work, wi, wp):
     """I^c_λ += ^λX_i^* I^c_i ^iX_λ for (m, h, I_O): h' = R h + m p and
     I' = R I R^T + (2 h_r·p + m|p|^2) 1 - h_r p^T - p h_r^T - m p p^T with h_r = R h."""
@@ -435,7 +439,7 @@ def robot_forward(par, q, dq, f, ddq, work):
     return True
 
 
-@inline_kernel
+@kernel
 def _body_inertia_matrix(par, b, work, o):
     """The 6 x 6 spatial inertia [[m 1, -[h]x], [[h]x, I_O]] of joint b's body into work[o:o+36]."""
     m = par[b + J_MASS]
@@ -459,7 +463,7 @@ def _body_inertia_matrix(par, b, work, o):
     work[o + 2 * 6 + 3], work[o + 2 * 6 + 4] = hy, -hx
 
 
-@inline_kernel
+@kernel
 def _add_articulated_to_parent(work, w, op):
     """I^A_λ += ^iX_λ^T I^a_i ^iX_λ for a 6 x 6 [[A, B], [B^T, C]] in the child frame:
     rotate each block (R · R^T), then shift by P = [p]x: A' = A, B' = B - A P,

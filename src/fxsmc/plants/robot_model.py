@@ -52,7 +52,8 @@ JOINT = (
 )
 
 
-def _offsets(blocks) -> tuple[dict[str, int], int]:
+def layout_offsets(blocks) -> tuple[dict[str, int], int]:
+    """The offset of every block, in declaration order, and their total size."""
     offsets, at = {}, 0
     for block in blocks:
         offsets[block.name] = at
@@ -60,8 +61,8 @@ def _offsets(blocks) -> tuple[dict[str, int], int]:
     return offsets, at
 
 
-HEADER_OFFSETS, HEADER_SIZE = _offsets(HEADER)
-JOINT_OFFSETS, JOINT_STRIDE = _offsets(JOINT)
+HEADER_OFFSETS, HEADER_SIZE = layout_offsets(HEADER)
+JOINT_OFFSETS, JOINT_STRIDE = layout_offsets(JOINT)
 
 # the constants the kernels read, generated from the declaration above
 H_N = HEADER_OFFSETS["n"]
