@@ -71,14 +71,16 @@ class GravityPD:
         return Realtime()
 
 
-def rk4_reference(robot, controller, reference, disturbance, q0, t_final, dt):
-    """The same loop integrated by the compiled kernels: RK4, the law held over each step."""
+def rk4_reference(robot, controller, reference, disturbance, q0, t_final, dt, every=1, limit=np.inf):
+    """The same loop integrated by the compiled kernels: RK4, the law saturated at ``limit``
+    and held over ``every`` steps."""
     rt = controller.realtime()
     q, dq = np.array(q0, float), np.zeros(robot.n)
     for k in range(int(round(t_final / dt))):
         t = k * dt
-        q_d, dq_d, ddq_d = reference.evaluate(t)
-        tau = rt(t, q, dq, q_d, dq_d, ddq_d).copy()
+        if k % every == 0:
+            q_d, dq_d, ddq_d = reference.evaluate(t)
+            tau = np.clip(rt(t, q, dq, q_d, dq_d, ddq_d), -limit, limit)
 
         def f(ts, x, v):
             return v, robot.forward_dynamics(x, v, tau, disturbance.evaluate(ts)[0])
@@ -106,3 +108,39 @@ def test_closed_loop_agrees_with_the_compiled_plant():
     assert np.abs(result.dq[-1] - dq).max() < 1e-9  # measured 8.6e-13
     assert np.abs(result.q[-1] - result.q[0]).max() > 1e-2  # the arm did move
     assert result.metrics.samples == 101
+
+
+def test_held_saturated_law_and_kept_samples():
+    robot = RobotArm.example("panda", armature=0.1, payload_mass=1.0, friction_viscous=0.3)
+    controller = GravityPD(robot.nominal(), kp=400.0, kd=40.0)
+    q0 = [0.2, -0.45, 0.1, -2.0, -0.2, 2.15, 0.7]
+    reference = constant_reference([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8])
+    disturbance = SeriesSignal(offset=(0.0,) * 7, terms=(Term(3, "sin", 1.0, 20.0),))
+    result = simulate_mujoco(robot, controller, reference, disturbance, q0=q0, t_final=0.05, dt=5e-4,
+                             control_period=2.5e-3, torque_limit=10.0, keep_every=10)
+    q, _ = rk4_reference(robot, controller, reference, disturbance, q0, 0.05, 5e-4, every=5, limit=10.0)
+    assert np.abs(result.q[-1] - q).max() < 1e-10
+    assert result.t == pytest.approx(np.arange(11) * 5e-3)
+    assert result.metrics.samples == 101
+    assert np.abs(result.tau).max() == pytest.approx(10.0)
+    assert max(result.metrics.saturated_fraction) > 0
+    full = simulate_mujoco(robot, controller, reference, disturbance, q0=q0, t_final=0.05, dt=5e-4,
+                           control_period=2.5e-3, torque_limit=10.0)
+    assert np.array_equal(full.q[::10], result.q)
+    blocks = full.tau[:100].reshape(20, 5, 7)  # the law is held over each 5-step control period
+    assert np.array_equal(blocks, np.repeat(blocks[:, :1], 5, axis=1))
+    assert not np.array_equal(blocks[0, 0], blocks[1, 0])
+
+
+def test_bad_input_is_refused():
+    from fxsmc._validation import ParameterError
+
+    robot = RobotArm.example("ur5")
+    controller = GravityPD(robot.nominal())
+    reference = constant_reference([0.0] * 6)
+    with pytest.raises(ParameterError, match="q0 must have 6 finite entries"):
+        simulate_mujoco(robot, controller, reference, q0=[0.0] * 7, t_final=0.01, dt=1e-3)
+    with pytest.raises(ParameterError, match="control_period must be a positive multiple of dt"):
+        simulate_mujoco(robot, controller, reference, q0=[0.0] * 6, t_final=0.01, dt=1e-3, control_period=1.5e-3)
+    with pytest.raises(ParameterError, match="reference has 2 channels but the plant has 6 joints"):
+        simulate_mujoco(robot, controller, constant_reference([0.0, 0.0]), q0=[0.0] * 6, t_final=0.01, dt=1e-3)

@@ -23,7 +23,8 @@ from .._validation import ParameterError, check_greater
 from ..metrics import metrics_from_samples
 from ..plants.robot import RobotArm
 from ..plants.robot_model import PRISMATIC, block_view
-from ..simulation.result import SimulationResult
+from ..signals import signal_eval
+from ..simulation.result import SimulationDiverged, SimulationResult
 
 PAYLOAD_BODY = "fxsmc_payload"
 # MuJoCo needs a body with mass to have some rotational inertia; a point mass gets this much
@@ -169,14 +170,16 @@ def mujoco_model(plant: RobotArm, dt: float = 1e-3) -> MujocoPlant:
 
 def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *, q0, dq0=None, t_final: float, dt: float,
                     control_period: float | None = None, torque_limit=None, settling_threshold: float = 1e-4,
-                    keep_every: int = 1) -> SimulationResult:
+                    keep_every: int = 1, raise_on_divergence: bool = True) -> SimulationResult:
     """Closed loop with MuJoCo integrating the true ``plant`` (RK4, step ``dt``).
 
     ``controller.realtime()`` gives the law; it is evaluated at t = k·``control_period`` on
     MuJoCo's state and ``reference.evaluate(t)``, saturated to ``torque_limit`` and held as
     ``qfrc_applied`` until the next control instant. The disturbance τ_d(t) is evaluated at
     each RK4 stage, as in fxsmc's compiled loop. Samples are taken at every step; metrics use
-    all of them, the result keeps every ``keep_every``-th.
+    all of them, the result keeps every ``keep_every``-th. A diverging run raises
+    :class:`~fxsmc.simulation.result.SimulationDiverged` carrying the partial result, or with
+    ``raise_on_divergence=False`` returns it with ``status="diverged"``.
     """
     mujoco = _mujoco()
     n = plant.n
@@ -208,10 +211,15 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
     fc = np.array([block_view(par, "friction_coulomb", i)[0] for i in range(n)])
     eps = block_view(par, "friction_smoothing")[0]
 
+    # signals packed once and evaluated into preallocated arrays
+    ref_par, qd_buf = reference.pack(), np.empty((3, n))
+    dist_par, td_buf = (disturbance.pack(), np.empty((3, n))) if disturbance is not None else (None, None)
+
     def passive(model, d):  # Coulomb friction and τ_d at the stage's time and velocity
         f = -fc * np.tanh(d.qvel[mj.dof] / eps)
         if disturbance is not None:
-            f = f + disturbance.evaluate(d.time)[0]
+            signal_eval(disturbance.kind, dist_par, d.time, td_buf[0], td_buf[1], td_buf[2])
+            f += td_buf[0]
         d.qfrc_passive[mj.dof] += f
 
     steps = int(math.floor(t_final / dt + 1e-9))
@@ -223,10 +231,12 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
     if use_callback:
         mujoco.set_mjcb_passive(passive)
     status, message = "ok", ""
+    bad_qacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
     try:
         for k in range(steps + 1):
             q, dq = mj.state(data)
-            q_d, dq_d, ddq_d = reference.evaluate(t[k])
+            signal_eval(reference.kind, ref_par, t[k], qd_buf[0], qd_buf[1], qd_buf[2])
+            q_d, dq_d, ddq_d = qd_buf
             if k % every == 0:
                 command = rt(t[k], q, dq, q_d, dq_d, ddq_d)
                 saturated += np.abs(command) >= tau_max
@@ -235,9 +245,12 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
             for key, v in (("q", q), ("dq", dq), ("q_d", q_d), ("dq_d", dq_d), ("s", s), ("tau", tau),
                            ("p0", parts[0]), ("p1", parts[1]), ("p2", parts[2])):
                 rec[key][k] = v
-            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
-                status, message = "diverged", f"simulation diverged at t = {t[k]:.6g} s: the state became non-finite"
-                steps = k
+            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))) or data.warning[bad_qacc].number > 0:
+                # MuJoCo resets the state itself when q̈ blows up: count that as divergence too
+                status = "diverged"
+                message = (f"simulation diverged at t = {t[k]:.6g} s: the state became non-finite or MuJoCo reported "
+                           "a bad acceleration (last good sample kept)")
+                steps = k - 1
                 break
             if k == steps:
                 break
@@ -251,12 +264,15 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
     metrics = metrics_from_samples(t[:last], rec["q"][:last] - rec["q_d"][:last], rec["tau"][:last], settling_threshold)
     metrics = dataclasses.replace(metrics, saturated_fraction=(saturated / (steps // every + 1)).tolist())
     keep = slice(0, last, keep_every)
-    return SimulationResult(
+    result = SimulationResult(
         t=t[keep], q=rec["q"][keep], dq=rec["dq"][keep], q_d=rec["q_d"][keep], dq_d=rec["dq_d"][keep], s=rec["s"][keep],
         tau=rec["tau"][keep], tau_parts=np.stack([rec["p0"][keep], rec["p1"][keep], rec["p2"][keep]]), metrics=metrics,
         status=status, message=message,
         info=dict(engine="mujoco", integrator="rk4", dt=dt, control_period=period, t_final=t_final, n=n, keep_every=keep_every),
     )
+    if status != "ok" and raise_on_divergence:
+        raise SimulationDiverged(message, result)
+    return result
 
 
 __all__ = ["MujocoPlant", "mujoco_model", "simulate_mujoco", "urdf_for_mujoco"]
