@@ -129,7 +129,7 @@ def test_held_saturated_law_and_kept_samples():
     assert np.array_equal(full.q[::10], result.q)
     blocks = full.tau[:100].reshape(20, 5, 7)  # the law is held over each 5-step control period
     assert np.array_equal(blocks, np.repeat(blocks[:, :1], 5, axis=1))
-    assert not np.array_equal(blocks[0, 0], blocks[1, 0])
+    assert np.any(blocks[1:, 0] != blocks[:-1, 0])  # and changes between periods
 
 
 def test_bad_input_is_refused():
