@@ -230,7 +230,7 @@ class RobotArm(Plant):
         n = model.nv
         if n > 0:
             model.armature = _per_joint("armature", armature, n, "kg m^2")
-        return cls(model=model, name=name or os.path.splitext(os.path.basename(os.fspath(path)))[0], urdf=os.fspath(path),
+        return cls(model=model, name=name or os.path.splitext(os.path.basename(os.fspath(path)))[0], urdf=os.path.abspath(path),
                    locked_joints=pairs, payload_mass=payload_mass, payload_com=payload_com,
                    mass_scale=mass_scale, friction_viscous=friction_viscous, friction_coulomb=friction_coulomb,
                    friction_smoothing=friction_smoothing)
