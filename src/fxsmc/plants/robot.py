@@ -22,8 +22,7 @@ from .base import Plant
 from .rigid_body import robot_forward, robot_inverse, robot_terms, robot_workspace_size
 from .robot_model import joint_kind, pack_model
 
-#: plant kind code of :class:`RobotArm` (the lead moves it into the kind registry)
-ROBOT = 2
+from .._kinds import PLANT_ROBOT as ROBOT
 
 #: robots shipped offline by example-robot-data: loader class and the joints locked at 0
 EXAMPLES: dict[str, tuple[str, tuple[str, ...]]] = {
@@ -285,6 +284,9 @@ class RobotArm(Plant):
         return self._par
 
     # --- dynamics (the compiled kernels) --------------------------------------------------------
+    def workspace_size(self) -> int:
+        return robot_workspace_size(self.n)
+
     def _work(self) -> np.ndarray:
         return np.empty(robot_workspace_size(self.n))
 
