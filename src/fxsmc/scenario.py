@@ -22,12 +22,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from ._kinds import PLANT_ROBOT
 from ._validation import ParameterError
 from .controllers import CONTROLLERS, Controller
 from .disturbances import PAPER_DISTURBANCE_FREQUENCIES, no_disturbance, paper_disturbance
 from .functions import check_p_delta
 from .plants import COBOT_NOMINAL, COBOT_TRUE, PAPER_NOMINAL, PAPER_TRUE, Plant, TwoLinkArm
-from .references import constant_reference, experiment_reference, paper_reference
+from .references import (constant_reference, experiment_reference, paper_reference, quintic_reference, sine_reference,
+                         table_reference)
 from .signals import Signal
 from .simulation import Sensor, SimulationResult, simulate
 from .simulation.checks import INTEGRATOR_NAMES, check_run, check_signal
@@ -85,6 +89,7 @@ class Context:
     n: int = 0
     nominal: Plant | None = None
     default_q0: tuple[float, ...] = ()
+    base_dir: Path = field(default_factory=Path)  # relative file names (urdf, reference tables) start here
 
 
 def _plant_variant(true: dict, nominal: dict, q0: tuple[float, ...]) -> Variant:
@@ -103,9 +108,54 @@ def _plant_variant(true: dict, nominal: dict, q0: tuple[float, ...]) -> Variant:
     return Variant(keys, build)
 
 
+ROBOT_KEYS = {
+    "robot": Key(STRING), "urdf": Key(STRING), "locked_joints": Key(TABLE), "armature": Key(GAIN),
+    "payload_mass": Key(NUMBER), "payload_com": Key(NUMBERS), "mass_scale": Key(NUMBER),
+    "friction_viscous": Key(GAIN), "friction_coulomb": Key(GAIN), "friction_smoothing": Key(NUMBER),
+}
+
+
+def _robot(data: dict, ctx: Context):
+    """``model = "robot"``: an example robot (``robot = "panda"``) or a URDF (``urdf = "arm.urdf"``);
+    the nominal model is the URDF with the armature, the true plant adds payload, mass scale and
+    friction (docs/robots.md)."""
+    try:
+        from .plants.robot import EXAMPLES, RobotArm
+    except ImportError as exc:
+        raise ScenarioError(f"[plant] model 'robot' needs the robots extra: pip install 'fxsmc[robots]' ({exc})") from None
+    if ("robot" in data) == ("urdf" in data):
+        raise ScenarioError("[plant] model 'robot' needs exactly one of robot = NAME "
+                            f"(one of {', '.join(EXAMPLES)}) or urdf = PATH")
+    options = {k: (tuple(v) if isinstance(v, list) else v) for k, v in data.items() if k not in ("robot", "urdf")}
+    if "locked_joints" in options:
+        locked = options["locked_joints"]
+        bad = [k for k, v in locked.items() if not _is_number(v)]
+        if bad:
+            raise ScenarioError(f"[plant.locked_joints] {bad[0]} must be a number (the joint's locked position)")
+        options["locked_joints"] = dict(locked)
+    try:
+        if "robot" in data:
+            true = RobotArm.example(data["robot"], **options)
+        else:
+            path = Path(data["urdf"])
+            path = path if path.is_absolute() else ctx.base_dir / path
+            if not path.is_file():
+                raise ScenarioError(f"[plant] urdf file not found: {path}")
+            true = RobotArm.from_urdf(path, **options)
+    except ScenarioError:
+        raise
+    except (ValueError, TypeError) as exc:
+        raise ScenarioError(f"[plant] {exc}") from None
+    except Exception as exc:  # a URDF that Pinocchio cannot parse raises its own error types
+        raise ScenarioError(f"[plant] cannot build the robot: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}") from None
+    ctx.n, ctx.nominal, ctx.default_q0 = true.n, true.nominal(), ()
+    return true
+
+
 def _plant_variants() -> dict[str, Variant]:
     return {"two-link": _plant_variant(PAPER_TRUE, PAPER_NOMINAL, (1.0, 1.5)),
-            "cobot": _plant_variant(COBOT_TRUE, COBOT_NOMINAL, (1.0, 1.5))}
+            "cobot": _plant_variant(COBOT_TRUE, COBOT_NOMINAL, (1.0, 1.5)),
+            "robot": Variant(ROBOT_KEYS, _robot)}
 
 
 #: extra checks of built controllers, beyond their constructors'
@@ -145,7 +195,23 @@ def _reference_variants() -> dict[str, Variant]:
         "experiment": Variant({}, lambda data, ctx: experiment_reference()),
         "constant": Variant({"value": Key(NUMBERS, per_joint=True)}, lambda data, ctx: constant_reference(data["value"]),
                             required=("value",)),
+        "sine": Variant({k: Key(NUMBERS, per_joint=True) for k in ("offset", "amplitude", "omega", "phase")},
+                        lambda data, ctx: sine_reference(data["offset"], data["amplitude"], data["omega"], data.get("phase")),
+                        required=("offset", "amplitude", "omega")),
+        "quintic": Variant({"start": Key(NUMBERS, per_joint=True), "goal": Key(NUMBERS, per_joint=True),
+                            "duration": Key(NUMBER)},
+                           lambda data, ctx: quintic_reference(data["start"], data["goal"], data["duration"]),
+                           required=("start", "goal", "duration")),
+        "table": Variant({"file": Key(STRING), "smoothing": Key(NUMBER)}, _table_reference, required=("file",)),
     }
+
+
+def _table_reference(data: dict, ctx: Context):
+    path = Path(data["file"])
+    try:
+        return table_reference(path if path.is_absolute() else ctx.base_dir / path, ctx.n, smoothing=data.get("smoothing"))
+    except ParameterError as exc:
+        raise ScenarioError(f"[reference] {exc}") from None
 
 
 def _disturbance_variants() -> dict[str, Variant]:
@@ -155,6 +221,11 @@ def _disturbance_variants() -> dict[str, Variant]:
                          lambda data, ctx: paper_disturbance(data.get("frequency", "200pi"))),
     }
 
+
+#: who integrates the true plant: fxsmc's compiled loop, or MuJoCo (extra `mujoco`, robots only)
+ENGINES = ("compiled", "mujoco")
+#: tables read by the commands that use them (fxsmc compare, verify, tune), which check their keys
+COMMAND_TABLES = ("controllers", "verify", "tune")
 
 SCHEMA: dict[str, Table] = {
     "plant": Table(selector="model", default="two-link", variants=_plant_variants),
@@ -167,6 +238,7 @@ SCHEMA: dict[str, Table] = {
         "q0": Key(NUMBERS), "dq0": Key(NUMBERS), "control_period": Key(NUMBER),
         "torque_limit": Key(GAIN, allow_inf=True), "settling_threshold": Key(NUMBER), "rtol": Key(NUMBER),
         "atol": Key(NUMBER), "max_steps": Key(INTEGER), "divergence_limit": Key(NUMBER),
+        "engine": Key(STRING, choices=ENGINES),
     }),
     "sensor": Table({"encoder_bits": Key(INTEGER), "velocity": Key(STRING, choices=("true", "difference")),
                      "velocity_cutoff_hz": Key(NUMBER)}),
@@ -197,11 +269,31 @@ class Scenario:
     simulation: dict = field(default_factory=dict)
     sensor: Sensor | None = None
     output_every: int = DEFAULT_EVERY
+    engine: str = "compiled"
+    #: the raw command tables ([controllers.NAME], [verify], [tune]), checked by their commands
+    tables: dict = field(default_factory=dict)
+    #: what the user should know but that is not an error (e.g. a reference outside the joint limits)
+    warnings: tuple[str, ...] = ()
+    #: the parsed document, for commands that derive new scenarios from it
+    document: dict = field(default_factory=dict)
 
-    def run(self, progress=None, keep_every: int | None = None) -> SimulationResult:
-        return simulate(self.plant, self.controller, self.reference, self.disturbance, sensor=self.sensor,
-                        keep_every=self.output_every if keep_every is None else keep_every, progress=progress,
-                        **self.simulation)
+    def run(self, progress=None, keep_every: int | None = None, controller: Controller | None = None) -> SimulationResult:
+        controller = self.controller if controller is None else controller
+        keep = self.output_every if keep_every is None else keep_every
+        if self.engine == "mujoco":
+            from .engines.mujoco import simulate_mujoco
+
+            sim = {k: v for k, v in self.simulation.items() if k in MUJOCO_KEYS}
+            result = simulate_mujoco(self.plant, controller, self.reference, self.disturbance, keep_every=keep, **sim)
+            if progress:
+                progress(1.0)
+            return result
+        return simulate(self.plant, controller, self.reference, self.disturbance, sensor=self.sensor,
+                        keep_every=keep, progress=progress, **self.simulation)
+
+
+#: the [simulation] keys the MuJoCo engine takes (it integrates with RK4 at dt, no sensor model)
+MUJOCO_KEYS = ("q0", "dq0", "t_final", "dt", "control_period", "torque_limit", "settling_threshold")
 
 
 def load(path: str | Path) -> Scenario:
@@ -225,25 +317,27 @@ def load(path: str | Path) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-    return build(data)
+    return build(data, base_dir=path.parent)
 
 
-def build(data: dict) -> Scenario:
+def build(data: dict, base_dir: str | Path = ".") -> Scenario:
     """Build a scenario from a parsed TOML mapping, checking every table and key."""
     if not isinstance(data, dict):
         raise ScenarioError(f"a scenario is a TOML document of tables, got {type(data).__name__}")
     for name, value in data.items():
-        if name not in SCHEMA:
-            raise ScenarioError(f"unknown key {name!r}; valid tables: {', '.join(SCHEMA)}")
+        if name not in SCHEMA and name not in COMMAND_TABLES:
+            raise ScenarioError(f"unknown key {name!r}; valid tables: {', '.join((*SCHEMA, *COMMAND_TABLES))}")
         if not isinstance(value, dict):
             raise ScenarioError(f"[{name}] must be a table, got {_got(value)}")
-    ctx = Context()
+    ctx = Context(base_dir=Path(base_dir))
     plant = _build_selected("plant", data.get("plant", {}), ctx)
     controller = _build_selected("controller", data.get("controller", {}), ctx)
     reference = _build_selected("reference", data.get("reference", {}), ctx)
     disturbance = _build_selected("disturbance", data.get("disturbance", {}), ctx)
     sim = _checked("simulation", data.get("simulation", {}), SCHEMA["simulation"].keys, ctx)
-    sim.setdefault("q0", list(ctx.default_q0))
+    engine = sim.pop("engine", "compiled")
+    # default start: the paper's for its arms, on the reference for a robot
+    sim.setdefault("q0", list(ctx.default_q0) if ctx.default_q0 else reference.evaluate(sim.get("t0", 0.0))[0].tolist())
     sensor_data = _checked("sensor", data.get("sensor", {}), SCHEMA["sensor"].keys, ctx)
     try:
         sensor = Sensor(**sensor_data) if sensor_data else None
@@ -260,7 +354,44 @@ def build(data: dict) -> Scenario:
         raise
     except ParameterError as exc:
         raise ScenarioError(str(exc)) from None
-    return Scenario(plant, controller, reference, disturbance, sim, sensor, every)
+    if engine == "mujoco":
+        _check_mujoco(plant, sim, sensor)
+    tables = {name: data[name] for name in COMMAND_TABLES if name in data}
+    return Scenario(plant, controller, reference, disturbance, sim, sensor, every, engine, tables,
+                    tuple(_limit_warnings(plant, reference, run.t0, run.t_final)), data)
+
+
+def _check_mujoco(plant, sim: dict, sensor) -> None:
+    if plant.kind != PLANT_ROBOT:
+        raise ScenarioError("[simulation] engine 'mujoco' needs [plant] model = 'robot' (MuJoCo reads the URDF)")
+    ignored = sorted(set(sim) - set(MUJOCO_KEYS))
+    if ignored or sensor is not None:
+        raise ScenarioError(f"[simulation] engine 'mujoco' integrates with RK4 at dt and has no sensor model; remove "
+                            f"{', '.join([*ignored, *(['[sensor]'] if sensor is not None else [])])}")
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        raise ScenarioError("[simulation] engine 'mujoco' needs the mujoco extra: pip install 'fxsmc[mujoco]'") from None
+
+
+def _limit_warnings(plant, reference, t0: float, t_final: float, samples: int = 401) -> list[str]:
+    """Where the reference leaves a robot's URDF position or velocity limits."""
+    if not hasattr(plant, "position_limits"):
+        return []
+    lo, hi = plant.position_limits
+    vmax = plant.velocity_limits
+    ts = np.linspace(t0, t_final, samples)
+    y = np.array([reference.evaluate(t)[0] for t in ts])
+    dy = np.array([reference.evaluate(t)[1] for t in ts])
+    out = []
+    for i, name in enumerate(plant.joint_names):
+        if np.any(y[:, i] < lo[i]) or np.any(y[:, i] > hi[i]):
+            out.append(f"[reference] leaves the position limits of joint {i + 1} ({name}): "
+                       f"[{y[:, i].min():.3g}, {y[:, i].max():.3g}] rad against [{lo[i]:.3g}, {hi[i]:.3g}]")
+        if np.isfinite(vmax[i]) and np.abs(dy[:, i]).max() > vmax[i]:
+            out.append(f"[reference] exceeds the velocity limit of joint {i + 1} ({name}): "
+                       f"{np.abs(dy[:, i]).max():.3g} rad/s against {vmax[i]:.3g}")
+    return out
 
 
 def _build_selected(table: str, data: dict, ctx: Context):
@@ -293,7 +424,8 @@ def _check_value(table: str, key: str, value, spec: Key, ctx: Context) -> None:
     if spec.kind == TABLE:
         if not isinstance(value, dict):
             raise ScenarioError(f"{where} must be a table, got {_got(value)}")
-        _checked(f"{table}.{key}", value, spec.keys or {}, ctx)
+        if spec.keys is not None:  # None: a free-form table checked by its builder
+            _checked(f"{table}.{key}", value, spec.keys, ctx)
         return
     if spec.kind == GAIN and not isinstance(value, list):
         spec = dataclasses.replace(spec, kind=NUMBER)
