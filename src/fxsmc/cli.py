@@ -81,6 +81,8 @@ def simulate(
         sc = load(scenario)
     except ParameterError as exc:
         raise fail(str(exc)) from None
+    for warning in sc.warnings:
+        say(warning, "yellow", "warning: ")
     bar, update = progress_bar(f"simulating {sc.controller.name}")
     diverged = None
     with bar:
@@ -182,7 +184,87 @@ def bound(
     typer.echo(f"T_r = {b.T_r:.6g} s, T_s = {b.T_s:.6g} s, T_max = {b.T_max:.6g} s")
 
 
+@app.command()
+@guarded
+def compare(
+    scenario: Path = typer.Argument(..., help="scenario TOML file"),
+    controllers: str = typer.Option(",".join(("fcfsmc", "fixed-tsmc", "sfsmc", "nftsmc", "pd-gravity")),
+                                    help="comma-separated laws; shared gains from [controller], "
+                                         "per-law ones from [controllers.NAME]"),
+    out: Path = typer.Option(..., "--out", help="output folder (replaced whole by the new set)"),
+) -> None:
+    """Run every law on the scenario's robot, reference and start; write compare.json/.csv/.md and figures."""
+    from . import compare as cmp
+
+    names = [c.strip() for c in controllers.split(",") if c.strip()]
+    try:
+        check_output_folder(out)
+        sc = load(scenario)
+        scenarios = cmp.law_scenarios(sc, names)
+    except ParameterError as exc:
+        raise fail(str(exc)) from None
+    for warning in sc.warnings:
+        say(warning, "yellow", "warning: ")
+    bar, update = progress_bar(f"comparing {len(names)} laws")
+    with bar:
+        results = cmp.run_all(scenarios, progress=update)
+    meta = dict(scenario=str(scenario), title=f"{scenario.stem}: {sc.plant.n} joints, {len(names)} laws",
+                simulation={k: v for k, v in sc.simulation.items()}, engine=sc.engine)
+    try:
+        with output_set(out) as tmp:
+            cmp.write(results, tmp, meta)
+    except OutputError as exc:
+        raise fail(str(exc)) from None
+    typer.echo(cmp.to_markdown(cmp.summary(results)))
+    failed = [n for n, r in results.items() if r.status != "ok"]
+    if failed:
+        raise fail(f"{', '.join(failed)} did not finish (see status in compare.json); results written to {out}", 1)
+    say(f"wrote {out}")
+
+
+@app.command()
+@guarded
+def bounds(
+    scenario: Path = typer.Argument(..., help="scenario TOML file"),
+    samples: int = typer.Option(2000, help="random states for the fit (as many again are held out)"),
+    margin: float = typer.Option(0.1, help="relative margin on gamma and b0, b1, b2"),
+    seed: int = typer.Option(0, help="seed of the random states"),
+    m0: str = typer.Option(None, "--m0", help="M0 reading (default: the scenario controller's)"),
+) -> None:
+    """Estimate b0, b1, b2, m1, m2 (eqs. 36-42) from the scenario's true and nominal models."""
+    from .model_bounds import estimate_bounds
+
+    try:
+        sc = load(scenario)
+        c = sc.controller
+        reading = m0 or getattr(c, "M0", "nominal")
+        sim = sc.simulation
+        period = sim.get("control_period", sim.get("dt", 1e-5))
+        b = estimate_bounds(sc.plant, c.model, sc.reference, sc.disturbance, M0=reading, t0=sim.get("t0", 0.0),
+                            t_final=sim.get("t_final", 5.0), samples=samples, margin=margin, seed=seed,
+                            control_period=period, s0=getattr(c, "s0", None), k=getattr(c, "k", 1.0))
+    except ParameterError as exc:
+        raise fail(str(exc)) from None
+    lo, hi = b.inverse_mass_eigenvalues
+    rows = [
+        ("eigenvalues of M^-1 (eq. 36)", f"[{lo:.4g}, {hi:.4g}] on the true plant"),
+        ("max ||I - M0 M^-1|| (eq. 42)", f"{b.E_norm_max:.4g} ({b.M0} M0)"),
+        ("gamma (eq. 35), needs >= eq. 42", f"{b.gamma:.4g} from m1 = {b.m1:.4g}, m2 = {b.m2:.4g}"),
+        ("b0 + b1||q|| + b2||dq||^2 >= ||r|| (eq. 38)", f"b0 = {b.b0:.4g}, b1 = {b.b1:.4g}, b2 = {b.b2:.4g}"),
+        ("held-out check", f"{b.held_out['gamma_violations']} + {b.held_out['b_violations']} violations "
+                           f"on {b.held_out['states']} states"),
+    ]
+    if b.discrete_gain is not None:
+        rows.append(("u/s0 λmax(M^-1) T_c (want < 2)", f"{b.discrete_gain:.3g}"))
+    for name, value in rows:
+        say(f"{name:<46} {value}")
+    for warning in b.warnings:
+        say(warning, "yellow", "warning: ")
+    typer.echo("\n" + b.controller_block(c.name))
+
+
 @app.command("export-c")
+@guarded
 def export_c_command(
     scenario: Path = typer.Argument(..., help="scenario TOML file"),
     out: Path = typer.Option(..., "--out", help="output folder"),
@@ -195,9 +277,8 @@ def export_c_command(
     try:
         files = export_c(scenario, out, precision=precision, prefix=prefix)
     except ValueError as exc:
-        console.print(f"[red]error:[/red] {exc}")
-        raise typer.Exit(2) from None
-    console.print(f"wrote {', '.join(f.name for f in files)} into {out}")
+        raise fail(str(exc)) from None
+    say(f"wrote {', '.join(f.name for f in files)} into {out}")
 
 
 def main() -> None:  # pragma: no cover

@@ -19,10 +19,23 @@ def _runs(results) -> Mapping[str, SimulationResult]:
     return results if isinstance(results, Mapping) else {results.info.get("controller", "run"): results}
 
 
+def _grid(n: int, height: float = 2.4):
+    """One panel per joint in rows of at most four: readable for a 7-joint arm."""
+    cols = min(n, 4)
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, height * rows + 0.6), sharex=True, squeeze=False)
+    for k in range(n, rows * cols):
+        axes.flat[k].set_visible(False)
+    return fig, axes.flat
+
+
 def tracking_figure(results, title: str = "", error_ylim: float | None = None):
-    """Positions against the reference (top) and errors e = q - q_d (bottom), one column per joint."""
+    """Positions against the reference (top) and errors e = q - q_d (bottom), one column per joint;
+    beyond three joints, the errors alone in a grid of panels (symmetric log scale)."""
     runs = _runs(results)
     n = next(iter(runs.values())).n
+    if n > 3:
+        return _error_grid(runs, n, title, error_ylim)
     fig, axes = plt.subplots(2, n, figsize=(5.5 * n, 6), sharex=True, squeeze=False)
     for name, r in runs.items():
         style = STYLES.get(name, "-")
@@ -45,10 +58,44 @@ def tracking_figure(results, title: str = "", error_ylim: float | None = None):
     return fig
 
 
+def _error_grid(runs, n: int, title: str, error_ylim: float | None):
+    fig, axes = _grid(n)
+    for name, r in runs.items():
+        for i in range(n):
+            axes[i].plot(r.t, r.e[:, i], linestyle=STYLES.get(name, "-"), lw=0.9, label=LABELS.get(name, name))
+    for i in range(n):
+        axes[i].set_yscale("symlog", linthresh=1e-4)
+        axes[i].axhline(0.0, color="k", lw=0.5)
+        axes[i].set_title(f"e{i + 1} (rad)", fontsize=9)
+        if error_ylim is not None:
+            axes[i].set_ylim(-error_ylim, error_ylim)
+    for ax in axes[max(n - 4, 0):n]:
+        ax.set_xlabel("t (s)")
+    axes[0].legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
 def torque_figure(results, title: str = ""):
-    """Applied torque per joint."""
+    """Applied torque per joint (a grid of panels beyond three joints)."""
     runs = _runs(results)
     n = next(iter(runs.values())).n
+    if n > 3:
+        fig, axes = _grid(n)
+        for name, r in runs.items():
+            for i in range(n):
+                axes[i].plot(r.t, r.tau[:, i], linestyle=STYLES.get(name, "-"), lw=0.8, label=LABELS.get(name, name))
+        for i in range(n):
+            axes[i].set_title(f"τ{i + 1} (N m)", fontsize=9)
+        for ax in axes[max(n - 4, 0):n]:
+            ax.set_xlabel("t (s)")
+        axes[0].legend(fontsize=7)
+        if title:
+            fig.suptitle(title)
+        fig.tight_layout()
+        return fig
     fig, axes = plt.subplots(1, n, figsize=(5.5 * n, 3.6), squeeze=False)
     for name, r in runs.items():
         for i in range(n):

@@ -276,6 +276,7 @@ class Scenario:
     warnings: tuple[str, ...] = ()
     #: the parsed document, for commands that derive new scenarios from it
     document: dict = field(default_factory=dict)
+    base_dir: Path = field(default_factory=Path)
 
     def run(self, progress=None, keep_every: int | None = None, controller: Controller | None = None) -> SimulationResult:
         controller = self.controller if controller is None else controller
@@ -358,7 +359,7 @@ def build(data: dict, base_dir: str | Path = ".") -> Scenario:
         _check_mujoco(plant, sim, sensor)
     tables = {name: data[name] for name in COMMAND_TABLES if name in data}
     return Scenario(plant, controller, reference, disturbance, sim, sensor, every, engine, tables,
-                    tuple(_limit_warnings(plant, reference, run.t0, run.t_final)), data)
+                    tuple(_limit_warnings(plant, reference, run.t0, run.t_final)), data, Path(base_dir))
 
 
 def _check_mujoco(plant, sim: dict, sensor) -> None:

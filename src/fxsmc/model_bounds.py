@@ -1,0 +1,225 @@
+r"""The bounds the fixed-time laws need, estimated from the true and nominal models.
+
+The paper's laws take m1, m2 (eq. 36) and b0, b1, b2 (eq. 38) as known constants. For a 7-joint
+arm they cannot be guessed; this module derives them from the two models over the region the
+robot will work in, following the proof of Theorem 1 (eqs. 37-43):
+
+With M q̈ + C q̇ + G = τ + τ_d (eq. 9, the true plant, friction included in C q̇) and the nominal
+M0, C0, G0 (eq. 11), the coupled uncertainty is
+
+.. math::
+    \rho = -\Delta M\ddot q - \Delta C\dot q - \Delta G + \tau_d
+         = -E(\tau + \tau_d - C\dot q - G) + \tau_d - \Delta C\dot q - \Delta G,
+    \qquad E = I - M_0 M^{-1}   \quad (37), (39), (40)
+
+so ‖ρ‖ <= ‖E‖‖τ‖ + ‖r‖ with r = -E(τ_d - C q̇ - G) + τ_d - ΔC q̇ - ΔG, and eq. (38) holds when
+
+* γ >= max ‖E(q)‖ (eq. 42; with the scalar M0 of eq. 41, γ = (m2 - m1)/(m2 + m1) bounds it when
+  m1, m2 bound the eigenvalues of M^-1, eq. 36), and
+* b0 + b1‖q‖ + b2‖q̇‖² >= ‖r(q, q̇, t)‖ over the region.
+
+The region: q in the joint limits (±π where a joint has none), |q̇_i| up to the reference's
+velocity envelope plus a margin, τ_d over the run. The estimate samples it, then maximises the
+violation locally from the worst samples (SciPy), fits the smallest b's that bound every point
+(a linear program, SciPy's HiGHS), adds a relative margin, and checks both bounds on held-out
+random states. For the nominal M0 reading, m1 and m2 enter the law only through γ (eq. 35):
+the printed m1, m2 are chosen to give the measured γ with its margin, and the eigenvalue range
+of M^-1 (eq. 36) is reported beside them.
+
+The discrete boundary-layer gain u / s0 · λmax(M^-1) · T_c (T_c the control period) measures
+how far τ2 = -u s/(‖s‖ + s0) moves the state in one held period inside the layer; above about 2
+the sampled loop oscillates (measured on the Panda), so it is reported with a warning.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from ._validation import ParameterError
+from .plants import Plant
+
+MARGIN = 0.1
+DISCRETE_GAIN_LIMIT = 2.0
+
+
+@dataclass(frozen=True)
+class UncertaintyBounds:
+    """Bounds of eqs. (36), (38) and (42) for one plant, nominal model and M0 reading."""
+
+    M0: str
+    m1: float  # for the law (eq. 35 gives gamma from them)
+    m2: float
+    gamma: float
+    b0: float
+    b1: float
+    b2: float
+    inverse_mass_eigenvalues: tuple[float, float]  # eq. (36) on the true plant
+    E_norm_max: float  # max ||I - M0 M^-1|| over the region (eq. 42)
+    residual_max: float  # max ||r|| over the region
+    velocity_envelope: list
+    samples: int
+    held_out: dict = field(default_factory=dict)
+    discrete_gain: float | None = None
+    warnings: list = field(default_factory=list)
+
+    def controller_block(self, law: str) -> str:
+        """A ``[controller]`` block to paste, with the keys the law ``law`` takes."""
+        keys = {"fcfsmc": ("b0", "b1", "b2", "m1", "m2"), "fixed-tsmc": ("b0", "b2", "m1", "m2"),
+                "sfsmc": ("b0", "b1", "m1", "m2"), "nftsmc": ("b0", "b1", "b2")}.get(law, ())
+        lines = ["[controller]", f'type = "{law}"']
+        if law in ("fcfsmc", "fixed-tsmc", "sfsmc", "nftsmc"):
+            lines.append(f'M0 = "{self.M0}"')
+        lines += [f"{k} = {getattr(self, k):.6g}" for k in keys]
+        return "\n".join(lines)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def estimate_bounds(plant: Plant, model: Plant, reference, disturbance=None, *, M0: str = "nominal",
+                    t0: float = 0.0, t_final: float = 5.0, velocity_margin: float = 1.0, samples: int = 2000,
+                    margin: float = MARGIN, seed: int = 0, control_period: float | None = None,
+                    s0: float | None = None, k: float = 1.0) -> UncertaintyBounds:
+    """Estimate m1, m2, γ and b0, b1, b2 for ``plant`` (true) against ``model`` (nominal).
+
+    Parameters
+    ----------
+    plant, model : the true plant and the controller's nominal model (same n).
+    reference : the reference; its velocity envelope sets the q̇ region.
+    disturbance : τ_d(t), sampled over [t0, t_final] (None: zero).
+    M0 : "nominal" (M0(q) of the model) or "scalar" (eq. 41).
+    t0, t_final : the run's time span.
+    velocity_margin : rad/s added to the reference's velocity envelope on every joint.
+    samples : random states for the fit (as many again are held out for the check).
+    margin : relative margin added to γ and the b's.
+    seed : of the random states.
+    control_period, s0, k : for the discrete boundary-layer gain (skipped when not given).
+    """
+    from scipy.optimize import linprog, minimize
+
+    if M0 not in ("nominal", "scalar"):
+        raise ParameterError(f"M0 must be 'nominal' or 'scalar' (eq. 41), got {M0!r}")
+    n = plant.n
+    if model.n != n:
+        raise ParameterError(f"the nominal model has {model.n} joints but the plant has {n}")
+    if not (isinstance(samples, int) and samples >= 50):
+        raise ParameterError(f"samples must be an integer >= 50, got {samples!r}")
+    rng = np.random.default_rng(seed)
+    lo, hi = _position_box(plant)
+    ts = np.linspace(t0, t_final, 201)
+    ref = [reference.evaluate(t) for t in ts]
+    v_env = np.max(np.abs([r[1] for r in ref]), axis=0) + velocity_margin
+    taud = (np.zeros((ts.size, n)) if disturbance is None else np.array([disturbance.evaluate(t)[0] for t in ts]))
+
+    def draw(count):
+        q = rng.uniform(lo, hi, (count, n))
+        dq = rng.uniform(-v_env, v_env, (count, n))
+        td = taud[rng.integers(0, ts.size, count)]
+        return q, dq, td
+
+    q, dq, td = draw(samples)
+    # eq. (36) on the true plant: the eigenvalue range of M^-1 over the sampled positions
+    lam = np.array([np.linalg.eigvalsh(np.linalg.inv(plant.mass_matrix(qi)))[[0, -1]] for qi in q])
+    m1_plant, m2_plant = float(lam[:, 0].min()), float(lam[:, 1].max())
+    if M0 == "scalar":  # eq. (41) with the eigenvalue range widened by the margin
+        m1s, m2s = m1_plant / (1 + margin), m2_plant * (1 + margin)
+        scalar = 2.0 / (m1s + m2s)
+
+    def point(qi, dqi, tdi):
+        """E = I - M0 M^-1 (eq. 40) and the τ-free part r of ρ at one state."""
+        M, cq, g = plant.terms(qi, dqi)
+        M0q, cq0, g0 = model.terms(qi, dqi)
+        if M0 == "scalar":
+            M0q = scalar * np.eye(n)
+        E = np.eye(n) - M0q @ np.linalg.inv(M)
+        return E, -E @ (tdi - cq - g) + tdi - (cq - cq0) - (g - g0)
+
+    pts = [point(q[i], dq[i], td[i]) for i in range(samples)]
+    e_norms = np.array([np.linalg.norm(E, 2) for E, _ in pts])
+    r_norms = np.array([np.linalg.norm(r) for _, r in pts])
+    feats = np.column_stack([np.ones(samples), np.linalg.norm(q, axis=1), np.sum(dq**2, axis=1)])
+
+    def fit(features, targets):
+        # smallest mean bound over the samples that stays above every ||r|| (b >= 0)
+        res = linprog(features.mean(axis=0), A_ub=-features, b_ub=-targets, bounds=[(0, None)] * 3, method="highs")
+        if not res.success:
+            raise ParameterError(f"could not fit b0, b1, b2 (eq. 38): {res.message}")
+        return res.x
+
+    b = fit(feats, r_norms)
+    # local maximisation of the violation ||r|| - bound from the worst samples
+    worst = np.argsort(r_norms - feats @ b)[-8:]
+    found_q, found_dq, found_td = [], [], []
+    for i in worst:
+        def excess(z, tdi=td[i]):
+            qi, dqi = z[:n], z[n:]
+            _, r = point(qi, dqi, tdi)
+            return -(np.linalg.norm(r) - (b[0] + b[1] * np.linalg.norm(qi) + b[2] * dqi @ dqi))
+        box = list(zip(lo, hi)) + list(zip(-v_env, v_env))
+        opt = minimize(excess, np.concatenate([q[i], dq[i]]), method="L-BFGS-B", bounds=box, options={"maxiter": 30})
+        found_q.append(opt.x[:n]), found_dq.append(opt.x[n:]), found_td.append(td[i])
+        E, r = point(opt.x[:n], opt.x[n:], td[i])
+        e_norms = np.append(e_norms, np.linalg.norm(E, 2))
+        r_norms = np.append(r_norms, np.linalg.norm(r))
+        feats = np.vstack([feats, [1.0, np.linalg.norm(opt.x[:n]), opt.x[n:] @ opt.x[n:]]])
+    b = fit(feats, r_norms) * (1 + margin)
+    e_max = float(e_norms.max())
+    gamma = e_max * (1 + margin)
+    warnings = []
+    if M0 == "scalar":
+        m1_law, m2_law = m1s, m2s
+        gamma = (m2s - m1s) / (m2s + m1s)
+        if e_max > gamma:
+            warnings.append(f"||E|| reaches {e_max:.3g} > gamma {gamma:.3g}: eq. (42) fails on the region")
+    else:
+        if gamma >= 1.0:
+            raise ParameterError(f"the nominal model is too far from the plant: ||I - M0 M^-1|| reaches {e_max:.3g}, "
+                                 "and eq. (42) needs gamma < 1; use a better nominal model")
+        m1_law, m2_law = 1.0 - gamma, 1.0 + gamma  # gives gamma through eq. (35)
+    # held-out check of both bounds
+    q, dq, td = draw(samples)
+    viol_r = viol_e = 0
+    for i in range(samples):
+        E, r = point(q[i], dq[i], td[i])
+        viol_e += np.linalg.norm(E, 2) > gamma
+        viol_r += np.linalg.norm(r) >= b[0] + b[1] * np.linalg.norm(q[i]) + b[2] * dq[i] @ dq[i]
+    held = dict(states=samples, gamma_violations=int(viol_e), b_violations=int(viol_r))
+    if viol_e or viol_r:
+        warnings.append(f"on {samples} held-out states the bounds fail {viol_e} (gamma) and {viol_r} (b) times: "
+                        "raise the margin or the samples")
+    gain = None
+    if control_period is not None and s0 is not None and s0 > 0:
+        gain = _discrete_gain(plant, model, ref, M0, m1_law, m2_law, gamma, b, k, s0, control_period)
+        if gain > DISCRETE_GAIN_LIMIT:
+            warnings.append(f"discrete boundary-layer gain u/s0·λmax(M^-1)·T_c = {gain:.3g} > {DISCRETE_GAIN_LIMIT:g}: "
+                            "the sampled loop will oscillate inside the layer; raise s0, shorten the control period, "
+                            "or add armature")
+    return UncertaintyBounds(M0=M0, m1=float(m1_law), m2=float(m2_law), gamma=float(gamma), b0=float(b[0]),
+                             b1=float(b[1]), b2=float(b[2]), inverse_mass_eigenvalues=(m1_plant, m2_plant),
+                             E_norm_max=e_max, residual_max=float(r_norms.max()), velocity_envelope=v_env.tolist(),
+                             samples=samples, held_out=held, discrete_gain=gain, warnings=warnings)
+
+
+def _position_box(plant: Plant) -> tuple[np.ndarray, np.ndarray]:
+    if hasattr(plant, "position_limits"):
+        lo, hi = (np.asarray(v, dtype=float) for v in plant.position_limits)
+        lo = np.where(np.isfinite(lo), lo, -np.pi)
+        hi = np.where(np.isfinite(hi), hi, np.pi)
+        return lo, hi
+    return np.full(plant.n, -np.pi), np.full(plant.n, np.pi)
+
+
+def _discrete_gain(plant, model, ref, M0, m1, m2, gamma, b, k, s0, period) -> float:
+    """max over the reference of u/s0 · λmax(M^-1) · T_c, with τ0 + τ1 = M0 q̈_d + C0 q̇_d + G0 on it."""
+    worst = 0.0
+    for q, dq, ddq in ref[:: max(len(ref) // 40, 1)]:
+        M, _, _ = plant.terms(q, dq)
+        M0m, cq0, g0 = model.terms(q, dq)
+        if M0 == "scalar":
+            M0m = 2.0 / (m1 + m2) * np.eye(plant.n)
+        tau01 = M0m @ ddq + cq0 + g0
+        u = (k + b[0] + b[1] * np.linalg.norm(q) + b[2] * dq @ dq + gamma * np.linalg.norm(tau01)) / (1 - gamma)
+        worst = max(worst, u / s0 * np.linalg.eigvalsh(np.linalg.inv(M))[-1] * period)
+    return float(worst)
