@@ -81,7 +81,8 @@ class UncertaintyBounds:
 def estimate_bounds(plant: Plant, model: Plant, reference, disturbance=None, *, M0: str = "nominal",
                     t0: float = 0.0, t_final: float = 5.0, velocity_margin: float = 1.0, samples: int = 2000,
                     margin: float = MARGIN, seed: int = 0, control_period: float | None = None,
-                    s0: float | None = None, k: float = 1.0) -> UncertaintyBounds:
+                    s0: float | None = None, k: float = 1.0, rounds: int = 4,
+                    local_searches: int = 16) -> UncertaintyBounds:
     """Estimate m1, m2, γ and b0, b1, b2 for ``plant`` (true) against ``model`` (nominal).
 
     Parameters
@@ -96,6 +97,7 @@ def estimate_bounds(plant: Plant, model: Plant, reference, disturbance=None, *, 
     margin : relative margin added to γ and the b's.
     seed : of the random states.
     control_period, s0, k : for the discrete boundary-layer gain (skipped when not given).
+    rounds, local_searches : rounds of local maximisation of the violation and searches per round.
     """
     from scipy.optimize import linprog, minimize
 
@@ -149,21 +151,31 @@ def estimate_bounds(plant: Plant, model: Plant, reference, disturbance=None, *, 
         return res.x
 
     b = fit(feats, r_norms)
-    # local maximisation of the violation ||r|| - bound from the worst samples
-    worst = np.argsort(r_norms - feats @ b)[-8:]
-    found_q, found_dq, found_td = [], [], []
-    for i in worst:
-        def excess(z, tdi=td[i]):
-            qi, dqi = z[:n], z[n:]
-            _, r = point(qi, dqi, tdi)
-            return -(np.linalg.norm(r) - (b[0] + b[1] * np.linalg.norm(qi) + b[2] * dqi @ dqi))
-        box = list(zip(lo, hi)) + list(zip(-v_env, v_env))
-        opt = minimize(excess, np.concatenate([q[i], dq[i]]), method="L-BFGS-B", bounds=box, options={"maxiter": 30})
-        found_q.append(opt.x[:n]), found_dq.append(opt.x[n:]), found_td.append(td[i])
-        E, r = point(opt.x[:n], opt.x[n:], td[i])
-        e_norms = np.append(e_norms, np.linalg.norm(E, 2))
-        r_norms = np.append(r_norms, np.linalg.norm(r))
-        feats = np.vstack([feats, [1.0, np.linalg.norm(opt.x[:n]), opt.x[n:] @ opt.x[n:]]])
+    box = list(zip(lo, hi)) + list(zip(-v_env, v_env))
+
+    def excess(z, tdi, b):
+        qi, dqi = z[:n], z[n:]
+        return -(np.linalg.norm(point(qi, dqi, tdi)[1]) - (b[0] + b[1] * np.linalg.norm(qi) + b[2] * dqi @ dqi))
+
+    # local maximisation of the violation ||r|| - bound, from the worst states so far, then a
+    # refit, until a round finds no violation (the sampled maximum of a 7-D box is not enough)
+    zs = np.column_stack([np.vstack([q]), np.vstack([dq])])
+    tds = td
+    for _round in range(rounds):
+        worst = np.argsort(r_norms[: len(zs)] - feats[: len(zs)] @ b)[-local_searches:]
+        violated = False
+        for i in worst:
+            opt = minimize(excess, zs[i], args=(tds[i], b), method="L-BFGS-B", bounds=box, options={"maxiter": 40})
+            E, r = point(opt.x[:n], opt.x[n:], tds[i])
+            violated |= opt.fun < 0
+            zs = np.vstack([zs, opt.x])
+            tds = np.vstack([tds, tds[i]])
+            e_norms = np.append(e_norms, np.linalg.norm(E, 2))
+            r_norms = np.append(r_norms, np.linalg.norm(r))
+            feats = np.vstack([feats, [1.0, np.linalg.norm(opt.x[:n]), opt.x[n:] @ opt.x[n:]]])
+        b = fit(feats, r_norms)
+        if not violated:
+            break
     b = fit(feats, r_norms) * (1 + margin)
     e_max = float(e_norms.max())
     gamma = e_max * (1 + margin)
