@@ -71,7 +71,8 @@ CASES: list[tuple[str, object, str]] = [
     ("reference constant no value", {"reference": {"type": "constant"}}, "[reference] value"),
     ("reference value with paper", {"reference": {"type": "paper", "value": [1.0, 1.0]}}, "[reference] unknown key 'value'"),
     ("reference type int", {"reference": {"type": 3}}, "[reference] type"),
-    ("reference type unknown", {"reference": {"type": "sine"}}, "[reference] type"),
+    ("reference type unknown", {"reference": {"type": "chirp"}}, "[reference] type"),
+    ("reference sine without offset", {"reference": {"type": "sine"}}, "[reference] offset is required"),
     # disturbance
     ("disturbance type", {"disturbance": {"type": "white"}}, "[disturbance] type"),
     ("disturbance frequency", {"disturbance": {"type": "paper", "frequency": "100"}}, "[disturbance] frequency"),

@@ -33,7 +33,7 @@ def test_example_scenario_builds_the_paper_setup():
         ({"simulation": {"q0": [1.0, "a"]}}, "[simulation] q0 must be a list of numbers"),
         ({"plant": {"true": {"mass": 1.0}}}, "[plant.true] unknown key 'mass'"),
         ({"plant": {"model": "ur5"}}, "[plant] model must be one of 'two-link', 'cobot'"),
-        ({"reference": {"type": "sine"}}, "[reference] type must be"),
+        ({"reference": {"type": "chirp"}}, "[reference] type must be"),
         ({"disturbance": {"type": "paper", "frequency": "100"}}, "[disturbance] frequency must be one of"),
         ({"output": {"every": 0}}, "[output] every must be an integer >= 1"),
         ({"outputs": {}}, "unknown key 'outputs'"),
