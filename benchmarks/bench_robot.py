@@ -176,11 +176,59 @@ def mujoco_loop(robot, q, dq, qd, steps, dt):
     return mj.state(data)
 
 
+def pinocchio_fcfsmc_loop(true, law, reference, q, dq, steps, dt):
+    """FCFSMC held over each RK4 step, Pinocchio's ABA called from Python at every stage; the law is
+    fxsmc's compiled FCFSMC through its real-time object (it evaluates the nominal model itself)."""
+    data = true.createData()
+    for k in range(steps):
+        qd, dqd, ddqd = reference.evaluate(k * dt)
+        tau = law(k * dt, q, dq, qd, dqd, ddqd).copy()
+        k1v = pin.aba(true, data, q, dq, tau).copy()
+        k2q = dq + 0.5 * dt * k1v
+        k2v = pin.aba(true, data, q + 0.5 * dt * dq, k2q, tau).copy()
+        k3q = dq + 0.5 * dt * k2v
+        k3v = pin.aba(true, data, q + 0.5 * dt * k2q, k3q, tau).copy()
+        k4q = dq + dt * k3v
+        k4v = pin.aba(true, data, q + dt * k3q, k4q, tau).copy()
+        q = q + dt / 6 * (dq + 2 * k2q + 2 * k3q + k4q)
+        dq = dq + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+    return q, dq
+
+
+def fcfsmc_engines(robot, q0, steps) -> None:
+    """FCFSMC on the Panda: fxsmc.simulate (the compiled engine), the same loop with Pinocchio
+    from Python, and MuJoCo integrating the plant (fxsmc.engines.mujoco)."""
+    from fxsmc import FCFSMC, simulate
+    from fxsmc.engines.mujoco import simulate_mujoco
+    from fxsmc.references import sine_reference
+
+    ref = sine_reference([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8], [0.3, 0.2, 0.3, 0.2, 0.3, 0.2, 0.3],
+                         [1.0, 0.8, 1.2, 0.9, 1.1, 0.7, 1.3])
+    law = FCFSMC(model=robot.nominal(), b0=15.0, m1=0.9, m2=1.1)
+    t_final = steps * DT
+    kw = dict(q0=q0, t_final=t_final, dt=DT)
+    simulate(robot, law, ref, q0=q0, t_final=10 * DT, dt=DT)  # compile
+    t_sim, r = best_of(lambda: simulate(robot, law, ref, keep_every=steps, **kw), 3)
+    t_pin, (qp, _) = best_of(lambda: pinocchio_fcfsmc_loop(robot.pinocchio_model(), law.realtime(), ref, np.array(q0),
+                                                            np.zeros(robot.n), steps, DT), 1)
+    t_mj, m = best_of(lambda: simulate_mujoco(robot, law, ref, keep_every=steps, **kw), 1)
+    print(f"\nFCFSMC (nominal M0 every step), {t_final:g} s at dt = {DT:g}, RK4; seconds, projected to 5 s, ratio")
+    for name, sec in (("fxsmc.simulate (compiled engine)", t_sim), ("Python loop, Pinocchio ABA per stage", t_pin),
+                      ("MuJoCo RK4 (fxsmc.engines.mujoco)", t_mj)):
+        print(f"  {name:38s}{sec:8.3f} s   5 s run: {sec * 5.0 / t_final:7.1f} s   ratio to compiled: {sec / t_sim:6.1f}")
+    print(f"  final-state difference, compiled vs Pinocchio loop: {np.abs(r.q[-1] - qp).max():.2e} rad; "
+          f"vs MuJoCo: {np.abs(r.q[-1] - m.q[-1]).max():.2e} rad")
+
+
 def compile_times() -> tuple[float, float, float]:
-    code = ("import time, numpy as np; t=time.perf_counter(); from fxsmc.plants.robot import RobotArm; "
-            "r=RobotArm.example('panda'); z=np.zeros(7); r.terms(z,z); r.forward_dynamics(z,z,z); r.inverse_dynamics(z,z,z); "
-            "r.mass_matrix(z); t1=time.perf_counter(); u=RobotArm.example('ur5'); w=np.zeros(6); u.terms(w,w); "
-            "u.forward_dynamics(w,w,w); u.inverse_dynamics(w,w,w); print(t1-t, time.perf_counter()-t1)")
+    # import, build the robot, and a first FCFSMC closed loop through fxsmc.simulate (compiles the
+    # loop, the law and the kernels); then a second robot
+    code = ("import time, numpy as np; t=time.perf_counter(); from fxsmc import FCFSMC, simulate, constant_reference; "
+            "from fxsmc.plants.robot import RobotArm; r=RobotArm.example('panda'); "
+            "simulate(r, FCFSMC(model=r.nominal(), m1=0.9, m2=1.1), constant_reference([0.1]*7), q0=[0.0]*7, t_final=1e-3, dt=1e-4); "
+            "t1=time.perf_counter(); u=RobotArm.example('ur5'); "
+            "simulate(u, FCFSMC(model=u.nominal(), m1=0.9, m2=1.1), constant_reference([0.1]*6), q0=[0.0]*6, t_final=1e-3, dt=1e-4); "
+            "print(t1-t, time.perf_counter()-t1)")
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
         cold, second_robot = map(float, subprocess.check_output([sys.executable, "-c", code], env=env).decode().split()[-2:])
@@ -233,9 +281,11 @@ def main() -> None:
     print(f"  compiled: {t_compiled / steps * 1e6:.2f} us per step, of which 4 ABA + 1 (M, Cq, G) are "
           f"{(4 * rows[0][1] + rows[3][1]) * 1e6:.2f} us by the per-call times above")
 
+    fcfsmc_engines(robot, q0.tolist(), steps)
+
     cold, warm, second = compile_times()
-    print(f"\nfirst call of the kernels in a fresh process: {cold:.1f} s with an empty NUMBA_CACHE_DIR, {warm:.2f} s with it warm; "
-          f"a second robot (UR5) afterwards: {second * 1e3:.1f} ms (no recompile)")
+    print(f"\nimport + first FCFSMC run on the Panda in a fresh process: {cold:.1f} s with an empty NUMBA_CACHE_DIR, "
+          f"{warm:.2f} s with it warm; a second robot (UR5) afterwards: {second * 1e3:.1f} ms (no recompile)")
 
 
 if __name__ == "__main__":

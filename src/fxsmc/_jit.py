@@ -8,8 +8,8 @@ served from the cache after one of those files changed: measured, an edit of
 ``functions._pow`` left the cached FCFSMC torque at its old value. Every fxsmc kernel is
 therefore cached under one stamp: a hash of all of the package's own sources, of the Numba,
 NumPy and Python versions. An edit, a pull or an upgrade recompiles everything once; nothing else
-does. The cache lives in each module's ``__pycache__`` when that is writable, else in the
-user-wide cache folder (as Numba does).
+does. The cache lives where Numba would put it: under ``NUMBA_CACHE_DIR`` when that is set, else
+in each module's ``__pycache__`` when that is writable, else in the user-wide cache folder.
 
 No reference counting
 ---------------------
@@ -34,7 +34,8 @@ from pathlib import Path
 import numba
 import numpy
 from numba import njit
-from numba.core.caching import CompileResultCacheImpl, FunctionCache, InTreeCacheLocator, UserWideCacheLocator
+from numba.core.caching import (CompileResultCacheImpl, FunctionCache, InTreeCacheLocator, UserProvidedCacheLocator,
+                                UserWideCacheLocator)
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
 
@@ -53,6 +54,11 @@ def source_stamp(root: Path = PACKAGE_ROOT) -> str:
 PACKAGE_STAMP = source_stamp()
 
 
+class _UserProvidedLocator(UserProvidedCacheLocator):
+    def get_source_stamp(self):
+        return PACKAGE_STAMP
+
+
 class _InTreeLocator(InTreeCacheLocator):
     def get_source_stamp(self):
         return PACKAGE_STAMP
@@ -64,7 +70,7 @@ class _UserWideLocator(UserWideCacheLocator):
 
 
 class _PackageCacheImpl(CompileResultCacheImpl):
-    _locator_classes = [_InTreeLocator, _UserWideLocator]
+    _locator_classes = [_UserProvidedLocator, _InTreeLocator, _UserWideLocator]
 
 
 class _PackageCache(FunctionCache):

@@ -28,7 +28,6 @@ from ._kinds import PLANT_ROBOT
 from ._validation import ParameterError
 from .controllers import CONTROLLERS, Controller
 from .disturbances import PAPER_DISTURBANCE_FREQUENCIES, no_disturbance, paper_disturbance
-from .functions import check_p_delta
 from .plants import COBOT_NOMINAL, COBOT_TRUE, PAPER_NOMINAL, PAPER_TRUE, Plant, TwoLinkArm
 from .references import (constant_reference, experiment_reference, paper_reference, quintic_reference, sine_reference,
                          table_reference)
@@ -158,10 +157,6 @@ def _plant_variants() -> dict[str, Variant]:
             "robot": Variant(ROBOT_KEYS, _robot)}
 
 
-#: extra checks of built controllers, beyond their constructors'
-_CONTROLLER_CHECKS: dict[str, Callable[[Controller], object]] = {"fcfsmc": lambda c: check_p_delta(c.p, c.delta)}
-
-
 def _controller_variant(cls) -> Variant:
     """The keys of a law are its dataclass fields, their kind read from the default."""
     keys = {}
@@ -181,7 +176,6 @@ def _controller_variant(cls) -> Variant:
         values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
         try:
             controller = cls(model=ctx.nominal, **values)
-            _CONTROLLER_CHECKS.get(cls.name, lambda c: None)(controller)
         except (ValueError, TypeError) as exc:
             raise ScenarioError(f"[controller] {exc}") from None
         return controller

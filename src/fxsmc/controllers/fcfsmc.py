@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 from .._jit import kernel
 from .._kinds import STATUS_OK
 from .._layout import Layout, Rows
-from .._validation import check_greater, check_half_open, check_nonnegative, check_open_interval
-from ..functions import _f_p_l, _fixed_tsm, _fixed_tsm_slope, _h_q, _s_p_l, _sig, _sp_coefficients
+from .._validation import check_greater, check_nonnegative, check_open_interval
+from ..functions import _f_p_l, _fixed_tsm, _fixed_tsm_slope, _h_q, _s_p_l, _sig, _sp_coefficients, check_p_delta
 from ..paper import S0, TABLE1
 from ..plants import Plant
 from ..plugins import IN, OUT
@@ -167,7 +167,7 @@ class FCFSMC(FixedTimeSMC):
 
     def __post_init__(self):
         self._validate("eq. 15")
-        check_half_open("delta", self.delta, 0.0, 1.0, "eq. 15")
+        check_p_delta(self.p, self.delta)  # 1e-100 <= delta <= 1: l1..l3 of eq. (16) stay finite
 
     def parameter_values(self) -> dict[str, float]:
         return self._values(FCFSM_SURFACE, self.delta, self.b1, _sp_coefficients(self.p, self.delta))

@@ -25,7 +25,7 @@ class Sensor:
     velocity_cutoff_hz: float | None = None
 
     def __post_init__(self):
-        if self.encoder_bits is not None and not (isinstance(self.encoder_bits, int) and 1 <= self.encoder_bits <= 64):
+        if self.encoder_bits is not None and not (isinstance(self.encoder_bits, int) and not isinstance(self.encoder_bits, bool) and 1 <= self.encoder_bits <= 64):
             raise ParameterError(f"encoder_bits must be an integer from 1 to 64 (Section 5), got {self.encoder_bits!r}")
         check_choice("velocity", self.velocity, ("true", "difference"), "Section 5")
         if self.velocity_cutoff_hz is not None and not self.velocity_cutoff_hz > 0:
