@@ -278,15 +278,9 @@ def test_reproduce_and_bound_inputs(tmp_path):
 # --- API guards (python-control's self-tests) ----------------------------------------------------
 
 #: parameters whose docstrings live in files this test does not own yet; the list may only shrink
-KNOWN_UNDOCUMENTED = {
-    "FCFSMC": {"p", "r", "k", "b0", "b1", "b2"},
-    "FixedTSMC": {"p", "r", "k", "K0", "K1", "K2", "b0", "b2", "m1", "m2", "model"},
-    "SFSMC": {"delta2", "beta", "M0", "model"},
-    "NFTSMC": {"Gamma1", "Gamma2", "M0", "m1", "m2", "model"},
-    "PDGravity": {"kp", "kd", "sign", "model"},
-    "TwoLinkArm": {"l1", "l2", "m1", "m2", "g"},
-}
-GUARDED = ["simulate", "Sensor", "FCFSMC", "FixedTSMC", "SFSMC", "NFTSMC", "PDGravity", "TwoLinkArm"]
+KNOWN_UNDOCUMENTED: dict[str, set] = {}
+GUARDED = ["simulate", "simulate_batch", "Sensor", "FCFSMC", "FixedTSMC", "SFSMC", "NFTSMC", "PDGravity", "TwoLinkArm",
+           "UserPlant"]
 
 
 @pytest.mark.parametrize("name", GUARDED)

@@ -38,6 +38,13 @@ class TwoLinkArm(Plant):
     Link masses are point masses at the link ends; ``I1`` and ``I2`` are joint-side inertias
     that enter M11 and M22 only, as printed (docs/paper-notes.md, item 9). Defaults are the true
     parameters of Section 4; :meth:`paper_nominal` gives the controller's nominal model.
+
+    Parameters
+    ----------
+    l1, l2 : link lengths (m), > 0.
+    m1, m2 : point masses at the link ends (kg), > 0.
+    I1, I2 : joint-side inertias (kg m^2), >= 0.
+    g : gravity (m/s^2), in the plane of the arm.
     """
 
     l1: float = PAPER_TRUE["l1"]

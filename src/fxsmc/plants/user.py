@@ -20,7 +20,7 @@ class UserPlant(Plant):
 
     Parameters
     ----------
-    terms : a function compiled with :func:`fxsmc.plugins.plant_kernel`,
+    terms_kernel : a function compiled with :func:`fxsmc.plugins.plant_kernel`,
         ``terms(par, q, dq, M, cq, g, work)``, filling M, C q̇ and G of eq. (9).
     n : number of joints.
     parameters : the float vector passed as ``par``.

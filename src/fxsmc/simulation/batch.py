@@ -106,7 +106,15 @@ def simulate_batch(
     threads: int | None = None,
     chunk: int | None = None,
     progress: Callable[[float], None] | None = None,
-    **run,
+    t_final: float = 5.0,
+    dt: float = 1e-5,
+    integrator: str = "rk4",
+    control_period: float | None = None,
+    torque_limit=None,
+    sensor=None,
+    settling_threshold: float = 1e-4,
+    divergence_limit: float = 1e6,
+    t0: float = 0.0,
 ) -> BatchResult:
     """Run one closed loop from many initial states (and plant variations) in parallel.
 
@@ -121,9 +129,8 @@ def simulate_batch(
     threads : worker threads (default: Numba's, one per core); results do not depend on it.
     chunk : runs per parallel call (progress is reported after each).
     progress : called with the completed fraction.
-    **run : the settings of :func:`~fxsmc.simulate` (t_final, dt, integrator, control_period,
-        torque_limit, sensor, settling_threshold, divergence_limit, t0); fixed-step integrators
-        only here.
+    t_final, dt, integrator, control_period, torque_limit, sensor, settling_threshold,
+    divergence_limit, t0 : as for :func:`~fxsmc.simulate`; fixed-step integrators only here.
     """
     q0s = np.ascontiguousarray(np.atleast_2d(np.asarray(q0s, dtype=float)))
     runs = q0s.shape[0]
@@ -132,7 +139,10 @@ def simulate_batch(
     dq0s = np.zeros_like(q0s) if dq0s is None else np.ascontiguousarray(np.atleast_2d(np.asarray(dq0s, dtype=float)))
     if dq0s.shape != q0s.shape:
         raise ParameterError(f"dq0s must have the shape of q0s {q0s.shape}, got {dq0s.shape}")
-    prep = prepare_run(plant, controller, reference, disturbance, q0=q0s[0], dq0=dq0s[0], keep_every=keep_every, **run)
+    prep = prepare_run(plant, controller, reference, disturbance, q0=q0s[0], dq0=dq0s[0], keep_every=keep_every,
+                       t_final=t_final, dt=dt, integrator=integrator, control_period=control_period,
+                       torque_limit=torque_limit, sensor=sensor, settling_threshold=settling_threshold,
+                       divergence_limit=divergence_limit, t0=t0)
     if prep.cfg.integrator == INTEGRATOR_DOPRI5:
         raise ParameterError("simulate_batch runs fixed-step integrators ('rk4', 'euler')")
     n = plant.n
