@@ -89,3 +89,24 @@ def test_a_law_that_fails_stops_the_run_with_a_message_and_keeps_what_it_compute
     with pytest.raises(SimulationDiverged, match="control law could not be evaluated") as err:
         simulate(TwoLinkArm.paper_true(), Failing(), q0=[1.0, 1.5], t_final=0.2, dt=1e-3)
     assert err.value.result.t[-1] == pytest.approx(0.049)
+
+
+@pytest.mark.parametrize("law", ["fcfsmc", "fixed-tsmc", "sfsmc", "nftsmc", "pd-gravity"])
+def test_the_realtime_object_does_not_allocate(law):
+    """A real control loop calls it every period: no array may be created per call."""
+    import tracemalloc
+
+    from fxsmc.controllers import CONTROLLERS
+
+    rt = CONTROLLERS[law]().realtime()
+    q, dq, z = np.array([1.0, 1.5]), np.array([0.1, -0.2]), np.zeros(2)
+    for _ in range(50):
+        rt(0.0, q, dq, z, z, z)
+    tracemalloc.start()
+    before = tracemalloc.take_snapshot()
+    for k in range(2000):
+        rt(k * 1e-3, q, dq, z, z, z)
+    after = tracemalloc.take_snapshot()
+    tracemalloc.stop()
+    grown = sum(s.size_diff for s in after.compare_to(before, "filename") if s.size_diff > 0)
+    assert grown < 4096  # bytes over 2000 calls: nothing kept per call
