@@ -58,17 +58,20 @@ def tracking_figure(results, title: str = "", error_ylim: float | None = None):
     return fig
 
 
-def _error_grid(runs, n: int, title: str, error_ylim: float | None):
+def _panel_grid(runs, n: int, signal: str, label: str, title: str, log_error: bool = False, ylim=None):
+    """One panel per joint of ``signal`` (a SimulationResult attribute) for every run."""
     fig, axes = _grid(n)
     for name, r in runs.items():
+        values = getattr(r, signal)
         for i in range(n):
-            axes[i].plot(r.t, r.e[:, i], linestyle=STYLES.get(name, "-"), lw=0.9, label=LABELS.get(name, name))
+            axes[i].plot(r.t, values[:, i], linestyle=STYLES.get(name, "-"), lw=0.9, label=LABELS.get(name, name))
     for i in range(n):
-        axes[i].set_yscale("symlog", linthresh=1e-4)
-        axes[i].axhline(0.0, color="k", lw=0.5)
-        axes[i].set_title(f"e{i + 1} (rad)", fontsize=9)
-        if error_ylim is not None:
-            axes[i].set_ylim(-error_ylim, error_ylim)
+        axes[i].set_title(label.format(i=i + 1), fontsize=9)
+        if log_error:
+            axes[i].set_yscale("symlog", linthresh=1e-4)
+            axes[i].axhline(0.0, color="k", lw=0.5)
+        if ylim is not None:
+            axes[i].set_ylim(-ylim, ylim)
     for ax in axes[max(n - 4, 0):n]:
         ax.set_xlabel("t (s)")
     axes[0].legend(fontsize=7)
@@ -78,24 +81,16 @@ def _error_grid(runs, n: int, title: str, error_ylim: float | None):
     return fig
 
 
+def _error_grid(runs, n: int, title: str, error_ylim: float | None):
+    return _panel_grid(runs, n, "e", "e{i} (rad)", title, log_error=True, ylim=error_ylim)
+
+
 def torque_figure(results, title: str = ""):
     """Applied torque per joint (a grid of panels beyond three joints)."""
     runs = _runs(results)
     n = next(iter(runs.values())).n
     if n > 3:
-        fig, axes = _grid(n)
-        for name, r in runs.items():
-            for i in range(n):
-                axes[i].plot(r.t, r.tau[:, i], linestyle=STYLES.get(name, "-"), lw=0.8, label=LABELS.get(name, name))
-        for i in range(n):
-            axes[i].set_title(f"τ{i + 1} (N m)", fontsize=9)
-        for ax in axes[max(n - 4, 0):n]:
-            ax.set_xlabel("t (s)")
-        axes[0].legend(fontsize=7)
-        if title:
-            fig.suptitle(title)
-        fig.tight_layout()
-        return fig
+        return _panel_grid(runs, n, "tau", "τ{i} (N m)", title)
     fig, axes = plt.subplots(1, n, figsize=(5.5 * n, 3.6), squeeze=False)
     for name, r in runs.items():
         for i in range(n):
