@@ -13,7 +13,8 @@ import re
 from dataclasses import dataclass
 
 PRECISIONS = ("double", "float")
-MATH_FUNCTIONS = ("sqrt", "pow", "fabs", "exp", "log", "sin", "cos")
+MATH_FUNCTIONS = ("sqrt", "pow", "fabs", "exp", "log", "sin", "cos", "copysign")
+_BINARY = ("pow", "copysign")
 
 #: C99 keywords
 _RESERVED = set("""auto break case char const continue default do double else enum extern float for goto if
@@ -73,8 +74,8 @@ class Target:
         suffix = "f" if self.precision == "float" else ""
         lines = []
         for name in MATH_FUNCTIONS:
-            args = "real x, real y" if name == "pow" else "real x"
-            call = "x, y" if name == "pow" else "x"
+            args = "real x, real y" if name in _BINARY else "real x"
+            call = "x, y" if name in _BINARY else "x"
             lines.append(f"static inline real fx_{name}({args}) {{ return {name}{suffix}({call}); }}")
         return "\n".join(lines)
 

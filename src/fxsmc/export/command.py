@@ -11,7 +11,7 @@ from ._target import ExportError, Target
 from .example_c import example_loop
 from .law_file import header, source
 from .laws_c import EMITTERS
-from .model_c import check_two_link
+from .model_c import check_model
 
 
 #: the options named in the files' first line
@@ -32,8 +32,8 @@ def render(scenario, precision: str = "double", prefix: str = "fxsmc") -> dict[s
     if emitter is None:
         valid = ", ".join(cls.name for cls in EMITTERS)
         raise ExportError(f"[controller] type {c.name!r} has no C export; exported laws: {valid}")
-    model = check_two_link(c.model, "the controller's nominal model")
-    check_two_link(scenario.plant, "the scenario's plant")
+    model = check_model(c.model, "the controller's nominal model")
+    check_model(scenario.plant, "the scenario's plant")
     limit = scenario.simulation.get("torque_limit")
     if limit is not None:
         limit = [float(limit)] * model.n if isinstance(limit, (int, float)) else [float(v) for v in limit]

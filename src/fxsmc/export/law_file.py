@@ -15,6 +15,7 @@ from __future__ import annotations
 from ._target import Target
 from .functions_c import C_FUNCTIONS
 from .model_c import FIELDS, GRAVITY_FIELDS, constants, gravity_function, terms_function
+from .robot_c import is_robot, law_model
 
 ERROR_CODES = {"OK": 0, "E_NONFINITE_Q": 1, "E_NONFINITE_INPUT": 2, "E_NONFINITE_TORQUE": 3}
 
@@ -49,6 +50,16 @@ int {P}_control({t.real} t, const {t.real} q[{M}_N], const {t.real} dq[{M}_N],
 """
 
 
+def _model(t: Target, model, full: bool) -> str:
+    """The nominal model's C: ``nom_gravity`` and, if ``full``, ``nom_terms``."""
+    if is_robot(model):
+        return (f"/* the nominal model M0, C0, G0 (eq. 11): {model.name} from URDF, by CRBA and RNEA over its tables */\n"
+                + law_model(model, t, full))
+    return ("/* the nominal model M0, C0, G0 (eq. 11): the two-link arm of eq. (68) */\n"
+            + constants(model, "nom", t, fields=FIELDS if full else GRAVITY_FIELDS) + "\n"
+            + (terms_function("nom") if full else "") + gravity_function("nom"))
+
+
 def source(t: Target, n: int, description: str, law_consts: str, law_body: str, model, torque_limit) -> str:
     P, M = t.prefix, t.macro
     full_model = "nom_terms(" in law_body  # PD + gravity needs G0 only
@@ -78,9 +89,7 @@ typedef {t.real} real;
 
 {t.math_wrappers()}
 {C_FUNCTIONS}
-/* the nominal model M0, C0, G0 (eq. 11): the two-link arm of eq. (68) */
-{constants(model, "nom", t, fields=FIELDS if full_model else GRAVITY_FIELDS)}
-{terms_function("nom") if full_model else ""}{gravity_function("nom")}
+{_model(t, model, full_model)}
 /* the law's gains */
 {law_consts}
 

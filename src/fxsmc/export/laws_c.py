@@ -142,19 +142,101 @@ def sfsmc(c: SFSMC, t: Target) -> tuple[str, str]:
     return consts, body
 
 
+def _linalg(t: Target) -> str:
+    """The Cholesky solve and the Jacobi eigenvalue of :mod:`fxsmc._linalg` for n != 2, the same
+    operations in the same order. Jacobi stops when the off-diagonal sum of squares is below
+    1e-30 (as in Python) in double; in float, which cannot reach it, below 1e-14 times the
+    diagonal's sum of squares (float's rounding squared), so that it stops after converging
+    rather than after its 50 sweeps."""
+    stop = "off < R(1e-30)" if t.precision == "double" else "off < R(1e-14) * diag2"
+    diag2 = "" if t.precision == "double" else """
+        real diag2 = R(0.0);
+        for (i = 0; i < N; ++i)
+            diag2 += W[i][i] * W[i][i];"""
+    return f"""/* A x = b for symmetric positive definite A, by Cholesky A = L L^T; 0 if A is not positive definite */
+static int fx_solve_spd(real A[N][N], const real b[N], real x[N])
+{{
+    real L[N][N];
+    int i, j, k;
+    for (i = 0; i < N; ++i)
+        for (j = 0; j <= i; ++j) {{
+            real acc = A[i][j];
+            for (k = 0; k < j; ++k)
+                acc -= L[i][k] * L[j][k];
+            if (i == j) {{
+                if (!(acc > R(0.0)))
+                    return 0;
+                L[i][i] = fx_sqrt(acc);
+            }} else
+                L[i][j] = acc / L[j][j];
+        }}
+    for (i = 0; i < N; ++i) {{
+        real acc = b[i];
+        for (k = 0; k < i; ++k)
+            acc -= L[i][k] * x[k];
+        x[i] = acc / L[i][i];
+    }}
+    for (i = N - 1; i >= 0; --i) {{
+        real acc = x[i];
+        for (k = i + 1; k < N; ++k)
+            acc -= L[k][i] * x[k];
+        x[i] = acc / L[i][i];
+    }}
+    return 1;
+}}
+
+/* the smallest eigenvalue of a symmetric A by cyclic Jacobi sweeps (at most 50) */
+static real fx_min_eigenvalue_sym(real A[N][N])
+{{
+    real W[N][N], lo;
+    int i, j, p, q, k, sweep;
+    for (i = 0; i < N; ++i)
+        for (j = 0; j < N; ++j)
+            W[i][j] = A[i][j];
+    for (sweep = 0; sweep < 50; ++sweep) {{
+        real off = R(0.0);{diag2}
+        for (i = 0; i < N; ++i)
+            for (j = i + 1; j < N; ++j)
+                off += W[i][j] * W[i][j];
+        if ({stop})
+            break;
+        for (p = 0; p < N; ++p)
+            for (q = p + 1; q < N; ++q) {{
+                real theta, tn, c, s;
+                if (W[p][q] == R(0.0))
+                    continue;
+                theta = (W[q][q] - W[p][p]) / (R(2.0) * W[p][q]);
+                tn = fx_copysign(R(1.0), theta) / (fx_fabs(theta) + fx_sqrt(theta * theta + R(1.0)));
+                c = R(1.0) / fx_sqrt(tn * tn + R(1.0));
+                s = tn * c;
+                for (k = 0; k < N; ++k) {{
+                    const real akp = W[k][p], akq = W[k][q];
+                    W[k][p] = c * akp - s * akq;
+                    W[k][q] = s * akp + c * akq;
+                }}
+                for (k = 0; k < N; ++k) {{
+                    const real apk = W[p][k], aqk = W[q][k];
+                    W[p][k] = c * apk - s * aqk;
+                    W[q][k] = s * apk + c * aqk;
+                }}
+            }}
+    }}
+    lo = W[0][0];
+    for (i = 1; i < N; ++i)
+        lo = W[i][i] < lo ? W[i][i] : lo;
+    return lo;
+}}
+
+"""
+
+
 def nftsmc(c: NFTSMC, t: Target) -> tuple[str, str]:
     """NFTSMC, eq. (72): C q̇ read as C0 q̇, ||M0^-1|| as 1/lambda_min(M0), surface gains 1."""
     g1, g2 = _diag(c, "Gamma1"), _diag(c, "Gamma2")
     scalars = dict(b0=c.b0, b1=c.b1, b2=c.b2, M1=c.M1, M2=c.M2, s0=c.s0, **_m0_constant(c))
     consts = _consts(t, scalars, {"Gamma1": g1, "Gamma2": g2})
-    body = f"""{SIGNATURE}
-{{
-    real M0[N][N], cq0[N], g0[N], h[N], f2[N], s[N], cont[N], sw[N], p0[N], p1[N], p2[N];
-    real det, half_tr, zeta, q_norm, dq_norm, denom;
-    int i{", j" if "M0_scalar" in scalars else ""};
-{_nominal(c)}    for (i = 0; i < N; ++i)
-        h[i] = cq0[i] + g0[i];
-    /* f2 = M0^-1 (C0 dq + G0), closed form (M0 is positive definite) */
+    if c.model.n == 2:
+        inverse = """    /* f2 = M0^-1 (C0 dq + G0), closed form (M0 is positive definite) */
     det = M0[0][0] * M0[1][1] - M0[0][1] * M0[1][0];
     f2[0] = (M0[1][1] * h[0] - M0[0][1] * h[1]) / det;
     f2[1] = (M0[0][0] * h[1] - M0[1][0] * h[0]) / det;
@@ -162,11 +244,40 @@ def nftsmc(c: NFTSMC, t: Target) -> tuple[str, str]:
     dq_norm = fx_norm(dq);
     /* zeta = ||M0^-1|| (b0 + b1 ||q|| + b2 ||dq||^2), with ||M0^-1|| = 1 / lambda_min(M0) */
     half_tr = R(0.5) * (M0[0][0] + M0[1][1]);
-    {{
+    {
         const real d = half_tr * half_tr - det;
         zeta = (c_b0 + c_b1 * q_norm + c_b2 * dq_norm * dq_norm) / (half_tr - fx_sqrt(d > R(0.0) ? d : R(0.0)));
-    }}
-    for (i = 0; i < N; ++i) {{
+    }
+"""
+        locals_ = "real det, half_tr, zeta, q_norm, dq_norm, denom;"
+    else:
+        # Python's law fails (no torque) when M0 is not positive definite; here the caller gets a
+        # non-finite torque and the P_E_NONFINITE_TORQUE code with the safe G0(q)
+        inverse = """    /* f2 = M0^-1 (C0 dq + G0) by Cholesky; NaN if M0 is not positive definite */
+    if (!fx_solve_spd(M0, h, f2)) {
+        for (i = 0; i < N; ++i)
+            tau[i] = NAN;
+        return;
+    }
+    lam_min = fx_min_eigenvalue_sym(M0);  /* ||M0^-1|| = 1 / lambda_min(M0) */
+    if (!(lam_min > R(0.0))) {
+        for (i = 0; i < N; ++i)
+            tau[i] = NAN;
+        return;
+    }
+    q_norm = fx_norm(q);
+    dq_norm = fx_norm(dq);
+    zeta = (c_b0 + c_b1 * q_norm + c_b2 * dq_norm * dq_norm) / lam_min;
+"""
+        locals_ = "real lam_min, zeta, q_norm, dq_norm, denom;"
+    body = ("" if c.model.n == 2 else _linalg(t)) + f"""{SIGNATURE}
+{{
+    real M0[N][N], cq0[N], g0[N], h[N], f2[N], s[N], cont[N], sw[N], p0[N], p1[N], p2[N];
+    {locals_}
+    int i{", j" if "M0_scalar" in scalars else ""};
+{_nominal(c)}    for (i = 0; i < N; ++i)
+        h[i] = cq0[i] + g0[i];
+{inverse}    for (i = 0; i < N; ++i) {{
         const real e = q[i] - qd[i];
         const real de = dq[i] - dqd[i];
         s[i] = e + fx_sig(e, c_Gamma1[i]) + fx_sig(de, c_Gamma2[i]);  /* s3 of eq. (72) */

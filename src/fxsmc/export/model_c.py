@@ -14,10 +14,13 @@ from ._target import ExportError, Target
 FIELDS = ("l1", "l2", "m1", "m2", "I1", "I2", "g")
 
 
-def check_two_link(model, what: str) -> TwoLinkArm:
-    if not isinstance(model, TwoLinkArm):
-        raise ExportError(f"{what} is a {type(model).__name__}; export-c writes the two-link closed form of "
-                          "eq. (68) only (robots from URDF are not exported yet)")
+def check_model(model, what: str):
+    """The models export-c writes: the two-link arm of eq. (68) and robots from URDF."""
+    from .robot_c import is_robot
+
+    if not (isinstance(model, TwoLinkArm) or is_robot(model)):
+        raise ExportError(f"{what} is a {type(model).__name__}; export-c writes the two-link arm of eq. (68) "
+                          "(model = 'two-link' or 'cobot') and robots from URDF (model = 'robot') only")
     return model
 
 
