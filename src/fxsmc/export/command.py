@@ -12,6 +12,7 @@ from .example_c import example_loop
 from .law_file import header, source
 from .laws_c import EMITTERS
 from .model_c import check_model
+from .robot_c import CODE_STYLES
 
 
 #: the options named in the files' first line
@@ -24,9 +25,12 @@ def _description(controller) -> str:
     return f"the {controller.name} law ({options})"
 
 
-def render(scenario, precision: str = "double", prefix: str = "fxsmc") -> dict[str, str]:
-    """The exported files for a built scenario: {file name: text}."""
+def render(scenario, precision: str = "double", prefix: str = "fxsmc", robot_code: str = "straight") -> dict[str, str]:
+    """The exported files for a built scenario: {file name: text}. ``robot_code`` chooses how a
+    robot's dynamics are written (:data:`~fxsmc.export.robot_c.CODE_STYLES`)."""
     target = Target(precision, prefix)
+    if robot_code not in CODE_STYLES:
+        raise ExportError(f"robot_code must be one of {', '.join(CODE_STYLES)}, got {robot_code!r}")
     c = scenario.controller
     emitter = EMITTERS.get(type(c))
     if emitter is None:
@@ -43,8 +47,8 @@ def render(scenario, precision: str = "double", prefix: str = "fxsmc") -> dict[s
     consts, body = emitter(c, target)
     return {
         f"{prefix}_law.h": header(target, model.n, what, limit),
-        f"{prefix}_law.c": source(target, model.n, what, consts, body, model, limit),
-        "example_loop.c": example_loop(target, scenario, what),
+        f"{prefix}_law.c": source(target, model.n, what, consts, body, model, limit, robot_code),
+        "example_loop.c": example_loop(target, scenario, what, robot_code),
     }
 
 

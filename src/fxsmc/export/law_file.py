@@ -50,17 +50,18 @@ int {P}_control({t.real} t, const {t.real} q[{M}_N], const {t.real} dq[{M}_N],
 """
 
 
-def _model(t: Target, model, full: bool) -> str:
+def _model(t: Target, model, full: bool, robot_code: str) -> str:
     """The nominal model's C: ``nom_gravity`` and, if ``full``, ``nom_terms``."""
     if is_robot(model):
         return (f"/* the nominal model M0, C0, G0 (eq. 11): {model.name} from URDF, by CRBA and RNEA over its tables */\n"
-                + law_model(model, t, full))
+                + law_model(model, t, full, robot_code))
     return ("/* the nominal model M0, C0, G0 (eq. 11): the two-link arm of eq. (68) */\n"
             + constants(model, "nom", t, fields=FIELDS if full else GRAVITY_FIELDS) + "\n"
             + (terms_function("nom") if full else "") + gravity_function("nom"))
 
 
-def source(t: Target, n: int, description: str, law_consts: str, law_body: str, model, torque_limit) -> str:
+def source(t: Target, n: int, description: str, law_consts: str, law_body: str, model, torque_limit,
+           robot_code: str = "straight") -> str:
     P, M = t.prefix, t.macro
     full_model = "nom_terms(" in law_body  # PD + gravity needs G0 only
     if torque_limit is not None:
@@ -89,7 +90,7 @@ typedef {t.real} real;
 
 {t.math_wrappers()}
 {C_FUNCTIONS}
-{_model(t, model, full_model)}
+{_model(t, model, full_model, robot_code)}
 /* the law's gains */
 {law_consts}
 

@@ -356,20 +356,57 @@ static void {N}_terms(const {r} q[N], const {r} dq[N], {r} M[N][N], {r} cq[N], {
     return helpers + terms + gravity
 
 
-def law_model(arm, t: Target, full: bool) -> str:
-    """The nominal model's tables and ``nom_terms`` / ``nom_gravity`` in the law's precision."""
+#: how a robot's dynamics are written: "straight" (unrolled, constants folded; the default) or
+#: "tables" (loops over the packed model's tables: smaller code, slower; see docs/export-c.md)
+CODE_STYLES = ("straight", "tables")
+
+
+def _straight(arm, t: Target, name: str, real: str, cos: str, sin: str, tanh: str, terms: bool, gravity: bool) -> str:
+    from .straight_c import gravity_body, terms_body
+
+    text = ""
+    if terms:
+        text += f"""
+/* M(q) by CRBA, the bias cq = C(q, dq) dq{' + friction' if has_friction(arm) else ''} and G(q) by RNEA (eq. 9),
+   unrolled over the tree with the model's constants folded in */
+static void {name}_terms(const {real} q[N], const {real} dq[N], {real} M[N][N], {real} cq[N], {real} g[N])
+{{
+{terms_body(arm, t, real, cos, sin, tanh)}
+}}
+"""
+    if gravity:
+        text += f"""
+/* G(q) alone (eq. 9), by RNEA */
+static void {name}_gravity(const {real} q[N], {real} g[N])
+{{
+{gravity_body(arm, t, real, cos, sin)}
+}}
+"""
+    return text
+
+
+def law_model(arm, t: Target, full: bool, code: str = "straight") -> str:
+    """The nominal model's ``nom_terms`` (if ``full``) and ``nom_gravity`` in the law's precision."""
     assert not has_friction(arm), "a nominal model has no friction (RobotArm.nominal)"
+    if code == "straight":
+        return f"/* {arm.name}: {arm.n} joints {', '.join(arm.joint_names)} */" + _straight(
+            arm, t, "nom", "real", "fx_cos", "fx_sin", "", full, True)
     return (tables(arm, "nom", t) + "\n" + _spatial("real")
             + functions("nom", "real", "fx_cos", "fx_sin", None, with_terms=full))
 
 
-def plant_model(arm, t: Target) -> str:
-    """The true plant in double: its tables, terms (friction included) and
-    ``plant_forward(q, dq, f, ddq)``: q̈ = M(q)^-1 (f - C q̇ - τ_f - G) by a Cholesky factorisation
-    of M from CRBA (the simulator uses ABA: the same q̈ to rounding)."""
+def plant_model(arm, t: Target, code: str = "straight") -> str:
+    """The true plant in double: its terms (friction included) and ``plant_forward(q, dq, f, ddq)``:
+    q̈ = M(q)^-1 (f - C q̇ - τ_f - G) by a Cholesky factorisation of M from CRBA (the simulator
+    uses ABA: the same q̈ to rounding)."""
     fr = has_friction(arm)
-    return (tables(arm, "plant", t, real="double") + "\n" + _spatial("double")
-            + functions("plant", "double", "cos", "sin", "tanh" if fr else None, with_gravity=False) + """
+    if code == "straight":
+        terms = f"/* {arm.name}: {arm.n} joints {', '.join(arm.joint_names)} */" + _straight(
+            arm, Target("double", t.prefix), "plant", "double", "cos", "sin", "tanh", True, False)
+    else:
+        terms = (tables(arm, "plant", t, real="double") + "\n" + _spatial("double")
+                 + functions("plant", "double", "cos", "sin", "tanh" if fr else None, with_gravity=False))
+    return terms + """
 /* ddq = M(q)^-1 (f - C(q, dq) dq - G(q)), eq. (9), by Cholesky M = L L^T; 0 if M is not
    positive definite */
 static int plant_forward(const double q[N], const double dq[N], const double f[N], double ddq[N])
@@ -403,7 +440,7 @@ static int plant_forward(const double q[N], const double dq[N], const double f[N
     }
     return 1;
 }
-""")
+"""
 
 
-__all__ = ["is_robot", "tables", "functions", "law_model", "plant_model", "has_friction"]
+__all__ = ["is_robot", "tables", "functions", "law_model", "plant_model", "has_friction", "CODE_STYLES"]
