@@ -89,10 +89,10 @@ int main(void)
 """
 
 
-def c_ns_per_call(scenario, precision: str, folder: Path, center, repeats: int) -> float:
+def c_ns_per_call(scenario, precision: str, folder: Path, center, repeats: int, robot_code: str = "straight") -> float:
     """The law compiled separately (its own translation unit, -O2) and timed by the harness."""
-    prefix = f"bench_{precision}"
-    for name, text in render(scenario, precision, prefix).items():
+    prefix = f"bench_{precision}_{robot_code}"
+    for name, text in render(scenario, precision, prefix, robot_code).items():
         (folder / name).write_text(text)
     harness = (HARNESS.replace("PFXU", prefix.upper()).replace("PFX", prefix).replace("NSTATES", str(N_STATES))
                .replace("REPEATS", str(repeats)).replace("BEST", str(BEST_OF))
@@ -193,12 +193,17 @@ def bench(robot: str) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         c_double = c_ns_per_call(scenario, "double", Path(tmp), center, REPEATS[robot])
         c_float = c_ns_per_call(scenario, "float", Path(tmp), center, REPEATS[robot])
+        if robot != "two-link":  # the robot's dynamics as loops over tables instead of straight-line code
+            tables = [c_ns_per_call(scenario, p, Path(tmp), center, REPEATS[robot], "tables") for p in ("double", "float")]
     py_rt = python_ns_per_call(rt, states)
     py_np = python_ns_per_call(law, states)
     what = "Table 1" if robot == "two-link" else f"{n} joints, URDF + armature"
     print(f"{robot} FCFSMC ({what}, M0 nominal, s0 = 5e-3), ns per call, best of {BEST_OF}:")
     print(f"  C double (gcc -O2)           {c_double:10.1f} ns")
     print(f"  C float  (gcc -O2)           {c_float:10.1f} ns   double / float = {c_double / c_float:.2f}")
+    if robot != "two-link":
+        print(f"  C double, model as tables    {tables[0]:10.1f} ns   / straight-line = {tables[0] / c_double:.2f}")
+        print(f"  C float,  model as tables    {tables[1]:10.1f} ns   / straight-line = {tables[1] / c_float:.2f}")
     print(f"  Python real-time object      {py_rt:10.1f} ns   / C double = {py_rt / c_double:.0f}")
     print(f"  NumPy transcription          {py_np:10.1f} ns   / C double = {py_np / c_double:.0f}")
     print(f"  (the NumPy transcription agrees with the law to {worst:.1e} relative)")

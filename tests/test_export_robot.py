@@ -207,7 +207,7 @@ def test_exported_crba_and_rnea_agree_with_the_compiled_kernels(exports, robot, 
 @pytest.mark.parametrize("robot", EXAMPLES)
 def test_every_law_on_the_robot_agrees_with_the_python_law(exports, robot, law, rng):
     """10 000 states per law: double within 1e-12 of ``controller.realtime()`` relative to the
-    torque's scale (measured: at most 2.1e-16, bitwise equal on 100 % of the states); float
+    torque's scale (measured: at most 2.1e-16, bitwise equal on at least 99.95 %); float
     (inputs rounded to float first) reported and bounded as on the two-link arm: within 1e-4
     of the scale away from the singular points (measured: up to 1.8e-6), within 1e-2 at them
     for a continuous law (measured: up to 3.1e-3, NFTSMC)."""
