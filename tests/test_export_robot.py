@@ -287,3 +287,51 @@ def test_example_loop_on_the_robot_settles_like_simulate(robot, tmp_path):
     for got, want in zip(settle, expected):
         assert got is not None and abs(got - want) <= 1.01 * dt
     assert q_final == pytest.approx(result.q[-1], abs=1e-9)
+
+
+#: a serial arm with what the Panda and the UR5 lack: a prismatic joint, an unaligned revolute
+#: axis and placements with general rotations, so that no constant folds away by accident
+PRISMATIC_URDF = """<?xml version="1.0"?>
+<robot name="slider">
+  <link name="base"/>
+  <link name="l1"><inertial><origin xyz="0.02 0.01 0.2" rpy="0.1 0.2 0.3"/><mass value="3.0"/>
+    <inertia ixx="0.05" ixy="0.001" ixz="0.002" iyy="0.04" iyz="0.003" izz="0.03"/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0.1 0.0 0.05" rpy="0 0 0"/><mass value="2.0"/>
+    <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.03" iyz="0" izz="0.01"/></inertial></link>
+  <link name="l3"><inertial><origin xyz="0.0 0.05 0.1" rpy="0.3 -0.2 0.1"/><mass value="1.0"/>
+    <inertia ixx="0.01" ixy="0.0005" ixz="0" iyy="0.012" iyz="0.001" izz="0.008"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><origin xyz="0 0 0.1" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="100" velocity="3"/></joint>
+  <joint name="j2" type="prismatic"><parent link="l1"/><child link="l2"/><origin xyz="0.1 0.05 0.3" rpy="0.4 -0.7 0.2"/>
+    <axis xyz="1 0 0"/><limit lower="-0.5" upper="0.5" effort="100" velocity="1"/></joint>
+  <joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="0.2 0 0.1" rpy="1.0 0.3 -0.5"/>
+    <axis xyz="0 0.6 0.8"/><limit lower="-2" upper="2" effort="50" velocity="3"/></joint>
+</robot>
+"""
+
+
+@needs_cc
+def test_prismatic_and_unaligned_joints_agree_with_the_compiled_kernels(tmp_path, rng):
+    """The export of a URDF arm with a prismatic joint, an unaligned axis and general
+    placements: M0, C0 q̇, G0 and NFTSMC (Cholesky and Jacobi at n = 3) in double, bitwise
+    or within 1e-12 of the Python kernels on 10 000 states."""
+    (tmp_path / "slider.urdf").write_text(PRISMATIC_URDF)
+    data = {"plant": {"model": "robot", "urdf": "slider.urdf", "armature": 0.05},
+            "controller": dict(LAWS["nftsmc"]), "reference": {"type": "constant", "value": [0.1, 0.1, 0.2]},
+            "simulation": {"q0": [0.0, 0.0, 0.0]}}
+    scenario = build(data, base_dir=tmp_path)
+    ex = Export(scenario, "double", tmp_path / "nftsmc")
+    nominal = scenario.controller.model
+    q, dq = joint_states(nominal, rng, M_STATES)
+    M, cq, g, g_alone = ex.terms(q, dq)
+    for k in range(M_STATES):
+        M_ref, cq_ref, g_ref = nominal.terms(q[k], dq[k])
+        assert np.max(np.abs(M[k] - M_ref)) <= 1e-12 * np.max(np.abs(M_ref))
+        assert np.max(np.abs(cq[k] - cq_ref)) <= 1e-12 * max(np.max(np.abs(cq_ref)), 1e-300)
+        assert np.max(np.abs(g[k] - g_ref)) <= 1e-12 * np.max(np.abs(g_ref)) and np.array_equal(g[k], g_alone[k])
+    args = law_states(scenario.controller, nominal, rng)
+    tau, codes = ex.control(0.0, *args)
+    ref = python_law(scenario.controller, *args)
+    err = relative(tau - ref, ref, 1)
+    print(f"slider nftsmc: double max {err.max():.1e}, bitwise equal on {np.mean(err == 0):.1%}")
+    assert np.all(codes == 0) and err.max() <= 1e-12
