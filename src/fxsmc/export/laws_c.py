@@ -231,7 +231,8 @@ static real fx_min_eigenvalue_sym(real A[N][N])
 
 
 def nftsmc(c: NFTSMC, t: Target) -> tuple[str, str]:
-    """NFTSMC, eq. (72): C q̇ read as C0 q̇, ||M0^-1|| as 1/lambda_min(M0), surface gains 1."""
+    """NFTSMC, eq. (72): C q̇ read as C0 q̇, ||M0^-1|| as 1/lambda_min(M0), surface gains 1;
+    M0^-1 and lambda_min in closed form at n = 2, by Cholesky and Jacobi otherwise (as Python)."""
     g1, g2 = _diag(c, "Gamma1"), _diag(c, "Gamma2")
     scalars = dict(b0=c.b0, b1=c.b1, b2=c.b2, M1=c.M1, M2=c.M2, s0=c.s0, **_m0_constant(c))
     consts = _consts(t, scalars, {"Gamma1": g1, "Gamma2": g2})

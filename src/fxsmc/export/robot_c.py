@@ -1,22 +1,22 @@
-"""A robot from URDF in C: M(q) by CRBA, C(q, q̇) q̇ and G(q) by RNEA, over constant tables.
+"""A robot from URDF in C: M(q) by CRBA, C(q, q̇) q̇ and G(q) by RNEA, written two ways.
 
-The tables are the packed model of :mod:`fxsmc.plants.robot_model` (parents, joint types and
-axes, placements, inertias, armature, and for the example's true plant the friction), read by
-block name and written as ``static const`` arrays; the passes are transcribed from
-:mod:`fxsmc.plants.rigid_body` and :mod:`fxsmc.plants.spatial` (Featherstone, Tables 5.1 and
-6.2), the same operations in the same order, so that double results agree with the compiled
-Python kernels to rounding. Two passes are specialised, dropping only terms that are exact
-zeros in the Python kernel (x + 0 = x, x * 1 = x): C q̇ is RNEA with q̈ = 0 and no gravity, G
-is RNEA with q̇ = q̈ = 0.
+``"straight"`` (the default, :mod:`fxsmc.export.straight_c`): the passes unrolled over the tree
+with the model's constants folded in, fastest. ``"tables"`` (here): the packed model of
+:mod:`fxsmc.plants.robot_model` (parents, joint types and axes, placements, inertias, armature,
+and for the example's true plant the friction), read by block name and written as
+``static const`` arrays, with generic loops over them, about a quarter of the code. Both are
+transcribed from :mod:`fxsmc.plants.rigid_body` and :mod:`fxsmc.plants.spatial` (Featherstone,
+Tables 5.1 and 6.2), the same operations in the same order, so that double results agree with
+the compiled Python kernels to rounding. Two passes are specialised, dropping only terms that
+are exact zeros in the Python kernel (x + 0 = x): C q̇ is RNEA with q̈ = 0 and no gravity, G is
+RNEA with q̇ = q̈ = 0.
 
 Scratch (placements, velocities, accelerations, forces, composite inertias: 43 N reals) lives
 on the stack, sized by N at compile time; the tree is walked with loops over the parent table,
-never by recursion.
+never by recursion. The example's true plant adds ``plant_forward``: q̈ from M by Cholesky.
 """
 
 from __future__ import annotations
-
-import numpy as np
 
 from ..plants.robot_model import REVOLUTE, block_view
 from ._target import Target
