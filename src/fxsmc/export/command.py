@@ -11,7 +11,8 @@ from ._target import ExportError, Target
 from .example_c import example_loop
 from .law_file import header, source
 from .laws_c import EMITTERS
-from .model_c import check_two_link
+from .model_c import check_model
+from .robot_c import CODE_STYLES
 
 
 #: the options named in the files' first line
@@ -24,16 +25,19 @@ def _description(controller) -> str:
     return f"the {controller.name} law ({options})"
 
 
-def render(scenario, precision: str = "double", prefix: str = "fxsmc") -> dict[str, str]:
-    """The exported files for a built scenario: {file name: text}."""
+def render(scenario, precision: str = "double", prefix: str = "fxsmc", robot_code: str = "straight") -> dict[str, str]:
+    """The exported files for a built scenario: {file name: text}. ``robot_code`` chooses how a
+    robot's dynamics are written (:data:`~fxsmc.export.robot_c.CODE_STYLES`)."""
     target = Target(precision, prefix)
+    if robot_code not in CODE_STYLES:
+        raise ExportError(f"robot_code must be one of {', '.join(CODE_STYLES)}, got {robot_code!r}")
     c = scenario.controller
     emitter = EMITTERS.get(type(c))
     if emitter is None:
         valid = ", ".join(cls.name for cls in EMITTERS)
         raise ExportError(f"[controller] type {c.name!r} has no C export; exported laws: {valid}")
-    model = check_two_link(c.model, "the controller's nominal model")
-    check_two_link(scenario.plant, "the scenario's plant")
+    model = check_model(c.model, "the controller's nominal model")
+    check_model(scenario.plant, "the scenario's plant")
     limit = scenario.simulation.get("torque_limit")
     if limit is not None:
         limit = [float(limit)] * model.n if isinstance(limit, (int, float)) else [float(v) for v in limit]
@@ -43,8 +47,8 @@ def render(scenario, precision: str = "double", prefix: str = "fxsmc") -> dict[s
     consts, body = emitter(c, target)
     return {
         f"{prefix}_law.h": header(target, model.n, what, limit),
-        f"{prefix}_law.c": source(target, model.n, what, consts, body, model, limit),
-        "example_loop.c": example_loop(target, scenario, what),
+        f"{prefix}_law.c": source(target, model.n, what, consts, body, model, limit, robot_code),
+        "example_loop.c": example_loop(target, scenario, what, robot_code),
     }
 
 

@@ -3,8 +3,9 @@
 The same loop as the fixed-step simulator (:mod:`fxsmc.simulation._loop`), transcribed: sample
 k at t_k = k dt, at every control instant the sensor reads the state, the reference is
 evaluated and the law (``P_control``, saturation included) computes τ, held until the next
-instant; the true two-link arm of eq. (68) is integrated by RK4 (or semi-implicit Euler) at the
-scenario's dt with the disturbance at every stage; the settling time of each joint is that of
+instant; the true plant (the two-link arm of eq. 68 in closed form, or a robot from URDF: M
+by CRBA, C q̇ + G and friction by RNEA, q̈ by Cholesky) is integrated by RK4 (or semi-implicit
+Euler) at the scenario's dt with the disturbance at every stage; the settling time of each joint is that of
 :mod:`fxsmc.metrics`: the first sample time after which |e_i| < threshold for good, with e the
 error against the reference of the last control instant. The plant runs in double with either
 precision of the law: it stands for the physical arm, not for the controller's arithmetic.
@@ -14,21 +15,59 @@ from __future__ import annotations
 
 import math
 
-from ..signals import SeriesSignal, ZeroSignal
+from ..signals import QuinticSignal, SeriesSignal, ZeroSignal
 from ._target import ExportError, Target
 from .model_c import constants, forward_function
+from .robot_c import has_friction, is_robot, plant_model
+
+
+def _plant(plant, t: Target, robot_code: str) -> tuple[str, str]:
+    """The true plant's C (``plant_forward``) and its description."""
+    if is_robot(plant):
+        extras = [f"payload {plant.payload_mass:g} kg" if plant.payload_mass > 0 else "",
+                  f"mass scale {plant.mass_scale:g}" if plant.mass_scale != 1.0 else "",
+                  "joint friction" if has_friction(plant) else ""]
+        extras = ", ".join(e for e in extras if e)
+        what = (f"The true {plant.name} (URDF{', ' + extras if extras else ''}; M by CRBA, C dq + G by RNEA,\n"
+                "   ddq by a Cholesky solve)")
+        return plant_model(plant, t, robot_code), what
+    return constants(plant, "plant", t, real="double") + "\n" + forward_function("plant"), "The true two-link arm of eq. (68)"
+
+
+def _quintic(name: str, signal: QuinticSignal, t: Target) -> str:
+    """C for the quintic rest-to-rest reference: y = start + (goal - start) sigma(tau),
+    sigma = 10 tau^3 - 15 tau^4 + 6 tau^5, tau = (t - t0)/T clipped to [0, 1], as the simulator."""
+    return f"""static void {name}(double t, double y[N], double dy[N], double ddy[N])
+{{
+    static const double start[N] = {t.array(signal.start)}, goal[N] = {t.array(signal.goal)};
+    const double T = {t.lit(signal.duration)}, x = (t - {t.lit(signal.t0)}) / T;
+    const double tau = x < 0.0 ? 0.0 : (x > 1.0 ? 1.0 : x);
+    const int inside = 0.0 < x && x < 1.0;
+    const double sigma = tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau));
+    const double dsigma = inside ? 30.0 * tau * tau * (1.0 - tau) * (1.0 - tau) / T : 0.0;
+    const double ddsigma = inside ? 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (T * T) : 0.0;
+    int i;
+    for (i = 0; i < N; ++i) {{
+        const double delta = goal[i] - start[i];
+        y[i] = start[i] + delta * sigma;
+        dy[i] = delta * dsigma;
+        ddy[i] = delta * ddsigma;
+    }}
+}}"""
 
 
 def _series(name: str, signal, t: Target, derivatives: bool) -> str:
     """C for a series signal (eq. 69, Section 5, Section 4.2, set points): y = c + Σ a e^(λt)
     + Σ b sin(ωt + φ), with exact derivatives; terms in the simulator's order of summation."""
+    if isinstance(signal, QuinticSignal) and derivatives:
+        return _quintic(name, signal, t)
     if isinstance(signal, ZeroSignal):
         terms, offset = (), (0.0,) * signal.n
     elif isinstance(signal, SeriesSignal):
         terms, offset = signal.terms, signal.offset
     else:
         raise ExportError(f"the {name} is a {type(signal).__name__}; export-c writes series signals only "
-                          "(the scenario file's 'paper', 'experiment', 'constant' and 'none')")
+                          "and the quintic (the scenario file's 'paper', 'experiment', 'constant', 'sine', 'quintic' and 'none')")
     ordered = sorted(terms, key=lambda term: (0 if term.shape == "exp" else 1, term.rate))
     args = "double t, double y[N], double dy[N], double ddy[N]" if derivatives else "double t, double y[N]"
     lines = [f"static void {name}({args})", "{"]
@@ -81,7 +120,7 @@ def _measure(sensor, period: float, ctrl_every: int, dt: float, t: Target) -> st
     return "\n".join(body)
 
 
-def example_loop(t_law: Target, scenario, description: str) -> str:
+def example_loop(t_law: Target, scenario, description: str, robot_code: str = "straight") -> str:
     """The complete program, for a built :class:`~fxsmc.scenario.Scenario`."""
     t = Target("double", t_law.prefix)
     P, M = t_law.prefix, t_law.macro
@@ -107,10 +146,11 @@ def example_loop(t_law: Target, scenario, description: str) -> str:
     has_dist = not isinstance(scenario.disturbance, ZeroSignal)
     accel_f = ("    double f[N];\n    int i;\n    disturbance(t, f);\n    for (i = 0; i < N; ++i)\n        f[i] += tau[i];\n"
                "    return plant_forward(q, dq, f, ddq);" if has_dist else "    (void)t;\n    return plant_forward(q, dq, tau, ddq);")
+    plant_c, plant_what = _plant(scenario.plant, t, robot_code)
     return f"""/* example_loop.c: {description}, closed on the scenario's true plant.
    Generated by `fxsmc export-c`. Build and run:
        cc -std=c99 -O2 example_loop.c {P}_law.c -lm -o example_loop && ./example_loop
-   The true two-link arm of eq. (68) is integrated by {note} at dt = {dt:g} s in double; the law
+   {plant_what} is integrated by {note} at dt = {dt:g} s in double; the law
    runs every {ctrl_every} step(s) (control period {period:g} s) and its torque is held in between.
    Prints the settling time of each joint (the first sample time after which |e_i| < {threshold:g}
    for good) and the final state. */
@@ -126,9 +166,10 @@ static const double DT = {t.lit(dt)};
 static const double THRESHOLD = {t.lit(threshold)};
 static const double LIMIT = {t.lit(limit)};
 
+#define R(x) x
+
 /* the true plant */
-{constants(scenario.plant, "plant", t, real="double")}
-{forward_function("plant")}
+{plant_c}
 /* the reference q_d(t) with its derivatives */
 {_series("reference", scenario.reference, t, True)}
 
