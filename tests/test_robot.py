@@ -95,6 +95,12 @@ def test_kernels_agree_with_pinocchio(robots, name, variant):
         assert rel(g, pin.computeGeneralizedGravity(model, data, q)) < TOL
         assert rel(robot.inverse_dynamics(q, dq, ddq), pin.rnea(model, data, q, dq, ddq)) < TOL
         assert rel(robot.forward_dynamics(q, dq, tau), pin.aba(model, data, q, dq, tau)) < TOL
+    # every entry is written, the two fingers' coupling (different branches) as 0
+    from fxsmc.plants.rigid_body import robot_terms, robot_workspace_size
+
+    M = np.full((9, 9), np.nan)
+    robot_terms(robot.params(), q, dq, M, np.empty(9), np.empty(9), np.empty(robot_workspace_size(9)))
+    assert np.all(np.isfinite(M)) and M[7, 8] == 0.0 and M[8, 7] == 0.0
 
 
 @pytest.mark.parametrize("variant", VARIANTS)

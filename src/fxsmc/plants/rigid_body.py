@@ -146,6 +146,9 @@ def _crba(par, M, work):
     diagonal; placements must be in ``work``. Composite inertias are kept as (m, h, I_O):
     mass, first moment and rotational inertia about the joint origin."""
     n = int(par[H_N])
+    for i in range(n):  # joints on different branches of a tree do not couple: those entries are 0
+        for j in range(n):
+            M[i, j] = 0.0
     for i in range(n):
         b = HEADER_SIZE + i * JOINT_STRIDE
         w = i * WORK_STRIDE + W_IC
