@@ -95,12 +95,6 @@ def test_kernels_agree_with_pinocchio(robots, name, variant):
         assert rel(g, pin.computeGeneralizedGravity(model, data, q)) < TOL
         assert rel(robot.inverse_dynamics(q, dq, ddq), pin.rnea(model, data, q, dq, ddq)) < TOL
         assert rel(robot.forward_dynamics(q, dq, tau), pin.aba(model, data, q, dq, tau)) < TOL
-    # every entry is written, the two fingers' coupling (different branches) as 0
-    from fxsmc.plants.rigid_body import robot_terms, robot_workspace_size
-
-    M = np.full((9, 9), np.nan)
-    robot_terms(robot.params(), q, dq, M, np.empty(9), np.empty(9), np.empty(robot_workspace_size(9)))
-    assert np.all(np.isfinite(M)) and M[7, 8] == 0.0 and M[8, 7] == 0.0
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
@@ -121,6 +115,12 @@ def test_tree_with_prismatic_joints_agrees_with_pinocchio(variant):
         assert rel(cq + g, pin.nonLinearEffects(model, data, q, dq)) < TOL
         assert rel(robot.inverse_dynamics(q, dq, ddq), pin.rnea(model, data, q, dq, ddq)) < TOL
         assert rel(robot.forward_dynamics(q, dq, tau), pin.aba(model, data, q, dq, tau)) < TOL
+    # every entry is written, the two fingers' coupling (different branches) as 0
+    from fxsmc.plants import rigid_body
+
+    M = np.full((9, 9), np.nan)
+    rigid_body.robot_terms(robot.params(), q, dq, M, np.empty(9), np.empty(9), np.empty(rigid_body.robot_workspace_size(9)))
+    assert np.all(np.isfinite(M)) and M[7, 8] == 0.0 and M[8, 7] == 0.0
 
 
 def test_true_plant_carries_the_uncertainty_and_nominal_drops_it(robots):
