@@ -72,7 +72,7 @@ class BatchResult:
         return (self.status == "ok") & np.all(np.isfinite(self.settling_time), axis=1)
 
 
-@jit(parallel=True)
+@jit(parallel=True, nogil=True)
 def _run_fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept,
                      kept, x0, accs, records, codes, done, model_work, plant_work):
     runs, n = x0.shape[0], x0.shape[2]
@@ -89,6 +89,27 @@ def _run_fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind
         else:
             codes[r], done[r] = _loop.run_fixed(system, cfg, 0, n_samples, n_samples - 1, x, ws, accs[r],
                                                 np.zeros((1, records.shape[2])))
+
+
+@jit(parallel=True, nogil=True)
+def _run_dopri5_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept,
+                      kept, x0, accs, records, codes, done, counters, model_work, plant_work):
+    """Adaptive DOPRI5 per run: each run has its own step control (``counters`` (runs, 4))."""
+    runs, n = x0.shape[0], x0.shape[2]
+    for r in prange(runs):
+        system = System(PlantData(plant.kind, plant_pars[r], plant.terms), model,
+                        LawData(law.par, law.gains, states[r], law.fn), reference,
+                        SignalData(dist_kind, dist_pars[r]), tau_max)
+        ws = new_workspace(n, model_work, plant_work)
+        x = x0[r].copy()
+        K = np.zeros((7, 2, n))
+        stage = np.zeros((4, 2, n))
+        if kept[r] >= 0:
+            codes[r], done[r] = _loop.run_dopri5(system, cfg_kept, x, ws, accs[r], records[kept[r]], K, stage,
+                                                 counters[r])
+        else:
+            codes[r], done[r] = _loop.run_dopri5(system, cfg, x, ws, accs[r], np.zeros((1, records.shape[2])), K,
+                                                 stage, counters[r])
 
 
 def simulate_batch(
@@ -122,8 +143,9 @@ def simulate_batch(
     chunk : runs per parallel call (progress is reported after each).
     progress : called with the completed fraction.
     **run : the settings of :func:`~fxsmc.simulate` (t_final, dt, integrator, control_period,
-        torque_limit, sensor, settling_threshold, divergence_limit, t0); fixed-step integrators
-        only here.
+        torque_limit, sensor, settling_threshold, divergence_limit, t0, rtol, atol, max_steps).
+        With ``integrator="dopri5"`` every run has its own adaptive step control, and the
+        trajectory steps counted in ``info`` are the accepted steps.
     """
     q0s = np.ascontiguousarray(np.atleast_2d(np.asarray(q0s, dtype=float)))
     runs = q0s.shape[0]
@@ -133,8 +155,7 @@ def simulate_batch(
     if dq0s.shape != q0s.shape:
         raise ParameterError(f"dq0s must have the shape of q0s {q0s.shape}, got {dq0s.shape}")
     prep = prepare_run(plant, controller, reference, disturbance, q0=q0s[0], dq0=dq0s[0], keep_every=keep_every, **run)
-    if prep.cfg.integrator == INTEGRATOR_DOPRI5:
-        raise ParameterError("simulate_batch runs fixed-step integrators ('rk4', 'euler')")
+    adaptive = prep.cfg.integrator == INTEGRATOR_DOPRI5
     n = plant.n
     for name, arr in (("q0s", q0s), ("dq0s", dq0s)):
         if arr.shape[1] != n:
@@ -170,6 +191,7 @@ def simulate_batch(
     accs = np.repeat(new_accumulator(n)[None, :], runs, axis=0)
     codes = np.zeros(runs, dtype=np.int64)
     done = np.zeros(runs, dtype=np.int64)
+    counters = np.zeros((runs, 4), dtype=np.int64)
     chunk = runs if chunk is None else max(int(chunk), 1)
     previous = numba.get_num_threads()
     if threads is not None:
@@ -178,10 +200,13 @@ def simulate_batch(
     try:
         for a in range(0, runs, chunk):
             b = min(a + chunk, runs)
-            _run_fixed_batch(system.plant, system.model, system.law, states[a:b], plant_pars[a:b], system.reference,
-                             system.disturbance.kind, dist_pars[a:b], system.tau_max, cfg, prep.cfg, kept[a:b],
-                             x0[a:b], accs[a:b], records, codes[a:b], done[a:b], controller.model.workspace_size(),
-                             plant.workspace_size())
+            args = (system.plant, system.model, system.law, states[a:b], plant_pars[a:b], system.reference,
+                    system.disturbance.kind, dist_pars[a:b], system.tau_max, cfg, prep.cfg, kept[a:b], x0[a:b],
+                    accs[a:b], records, codes[a:b], done[a:b])
+            if adaptive:
+                _run_dopri5_batch(*args, counters[a:b], controller.model.workspace_size(), plant.workspace_size())
+            else:
+                _run_fixed_batch(*args, controller.model.workspace_size(), plant.workspace_size())
             if progress:
                 progress(b / runs)
     finally:
@@ -201,10 +226,13 @@ def simulate_batch(
         rows = (d - 1) // keep_every + 1 if d > 0 else 0
         trajectories[r] = result_from_record(records[kept[r], :rows], n, metrics[r], str(status[r]), str(message[r]),
                                              dict(prep.info, run=r))
-    steps = int(np.maximum(done - 1, 0).sum())
+    steps = int(counters[:, 0].sum()) if adaptive else int(np.maximum(done - 1, 0).sum())
     info = dict(prep.info, runs=runs, wall_time_s=wall, trajectory_steps=steps,
                 throughput_traj_steps_per_s=steps / wall if wall > 0 else float("inf"),
                 threads=int(threads) if threads is not None else previous)
+    if adaptive:
+        info.update(accepted_steps=counters[:, 0].copy(), rejected_steps=counters[:, 1].copy(),
+                    rhs_evaluations=int(counters[:, 2].sum()))
     return BatchResult(
         q0=q0s, dq0=dq0s, settling_time=per_joint("settling_time"), torque_min=per_joint("torque_min"),
         torque_max=per_joint("torque_max"), max_torque_jump=per_joint("max_torque_jump"),
