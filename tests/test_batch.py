@@ -52,5 +52,20 @@ def test_bad_batch_input_names_the_argument():
         simulate_batch(ARM, FCFSMC(), q0s=np.zeros((3, 2)), dq0s=np.zeros((2, 2)), t_final=0.1, dt=1e-3)
     with pytest.raises(ParameterError, match="plant_params must have shape"):
         simulate_batch(ARM, FCFSMC(), q0s=np.zeros((3, 2)), plant_params=np.zeros((3, 2)), t_final=0.1, dt=1e-3)
-    with pytest.raises(ParameterError, match="fixed-step"):
-        simulate_batch(ARM, FCFSMC(), q0s=np.zeros((3, 2)), t_final=0.1, dt=1e-3, integrator="dopri5")
+    with pytest.raises(ParameterError, match="continuous law"):
+        simulate_batch(ARM, FCFSMC(s0=0.0), q0s=np.zeros((3, 2)), t_final=0.1, dt=1e-3, integrator="dopri5")
+
+
+def test_adaptive_batch_each_run_its_own_step_control_equals_simulate(starts):
+    q0s, dq0s = starts
+    kw = dict(t_final=0.4, dt=1e-3, integrator="dopri5", rtol=1e-7, atol=1e-9, settling_threshold=1e-2)
+    one = simulate_batch(ARM, FCFSMC(), paper_reference(), q0s=q0s, dq0s=dq0s, threads=1, keep=[3], **kw)
+    two = simulate_batch(ARM, FCFSMC(), paper_reference(), q0s=q0s, dq0s=dq0s, threads=2, chunk=7, **kw)
+    assert np.array_equal(one.total_variation, two.total_variation)
+    assert np.array_equal(one.info["accepted_steps"], two.info["accepted_steps"])
+    assert len(set(one.info["accepted_steps"].tolist())) > 1  # step control differs between starts
+    for r in (3, 10):
+        ref = simulate(ARM, FCFSMC(), paper_reference(), q0=q0s[r], dq0=dq0s[r], **kw)
+        assert one.info["accepted_steps"][r] == ref.info["accepted_steps"]
+        assert one.mae[r] == ref.metrics.mae and one.total_variation[r] == ref.metrics.total_variation
+    assert np.array_equal(one.trajectories[3].q, simulate(ARM, FCFSMC(), paper_reference(), q0=q0s[3], dq0=dq0s[3], **kw).q)

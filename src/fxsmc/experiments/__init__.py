@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import disturbance_figs, experiment, fixed_tsmc_figs, functions_figs, initial_conditions, sampling, surfaces_fig, table3
+from . import disturbance_figs, experiment, fixed_time, fixed_tsmc_figs, functions_figs, initial_conditions, sampling, surfaces_fig, table3
 
 #: name used by ``fxsmc reproduce NAME`` -> (module, what it reproduces)
 EXPERIMENTS = {
@@ -14,6 +14,7 @@ EXPERIMENTS = {
     "table3": (table3, "Table 3: all eight rows beside the paper"),
     "experiment": (experiment, "Section 5 in simulation, Figs. 13-14: 5 ms loop, 17-bit encoder"),
     "sampling": (sampling, "control period x encoder resolution study, FCFSMC vs Fixed TSMC"),
+    "fixed-time": (fixed_time, "settling time vs ||e(0)|| from 1e-3 to 1e3 rad, fixed- vs finite-time laws, T_max"),
 }
 
 __all__ = ["EXPERIMENTS"]

@@ -1,0 +1,121 @@
+"""Throughput of the batch engine: 1000 starts x 2 s of the paper's arm under FCFSMC, RK4 at
+dt = 1e-4 (2e7 trajectory-steps), in trajectory-steps per second, against the same closed loop
+in plain C (gcc -O2, serial; and with OpenMP on 2 threads), all measured in this run; then
+adaptive DOPRI5 with per-start step control over the same starts, and the dask backend of
+``fxsmc verify`` (local cluster, 2 workers) against its threaded backend on one sweep.
+
+    python benchmarks/bench_batch.py              # about 2 minutes on 2 cores
+    python benchmarks/bench_batch.py --no-dask    # without the dask comparison
+"""
+
+from __future__ import annotations
+
+import ctypes
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from fxsmc import FCFSMC, TwoLinkArm, paper_reference, simulate_batch
+
+HERE = Path(__file__).resolve().parent
+RUNS, T_FINAL, DT = 1000, 2.0, 1e-4
+STEPS = RUNS * int(round(T_FINAL / DT))
+
+
+def starts():
+    rng = np.random.default_rng(0)
+    return rng.uniform(-3, 3, (RUNS, 2)), rng.uniform(-5, 5, (RUNS, 2))
+
+
+def best_of(fn, repeat=2):
+    best, out = np.inf, None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def c_batch(tmp: str, openmp: bool):
+    lib = Path(tmp) / f"libbatch{'_omp' if openmp else ''}.so"
+    flags = ["-fopenmp"] if openmp else ["-Wno-unknown-pragmas"]
+    subprocess.check_call(["gcc", "-O2", *flags, "-shared", "-fPIC", str(HERE / "fcfsmc_batch.c"), "-o", str(lib), "-lm"])
+    c = ctypes.CDLL(str(lib))
+    c.run_batch.argtypes = [ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
+                            ctypes.c_double, ctypes.c_double, ctypes.c_void_p]
+    if openmp:
+        ctypes.CDLL("libgomp.so.1").omp_set_num_threads(2)
+
+    def run(q0s, dq0s):
+        out = np.zeros((len(q0s), 9))
+        c.run_batch(len(q0s), np.ascontiguousarray(q0s).ctypes.data, np.ascontiguousarray(dq0s).ctypes.data,
+                    T_FINAL, DT, 0.5, 1.5, out.ctypes.data)
+        return out
+
+    return run
+
+
+def main(dask: bool = True) -> None:
+    q0s, dq0s = starts()
+    arm, law, ref = TwoLinkArm.paper_true(), FCFSMC(), paper_reference()
+    run = dict(t_final=T_FINAL, dt=DT, integrator="rk4")
+    simulate_batch(arm, law, ref, q0s=q0s[:2], dq0s=dq0s[:2], **dict(run, t_final=0.01))  # compile
+    rows = []
+    ours = {}
+    for threads in (1, 2):
+        wall, b = best_of(lambda: simulate_batch(arm, law, ref, q0s=q0s, dq0s=dq0s, threads=threads, **run))
+        ours[threads] = (wall, b)
+        rows.append((f"fxsmc simulate_batch, {threads} thread{'s' * (threads > 1)}", wall))
+    with tempfile.TemporaryDirectory() as tmp:
+        for openmp in (False, True):
+            fn = c_batch(tmp, openmp)
+            wall, out = best_of(lambda: fn(q0s, dq0s))
+            rows.append(("C -O2, OpenMP 2 threads" if openmp else "C -O2, serial", wall))
+    # same closed loop: the settling times of C and of the batch agree to a step
+    b = ours[1][1]
+    agree = np.nanmax(np.abs(out[:, :2] - b.settling_time)) if np.isfinite(out[:, :2]).any() else float("nan")
+    base = dict(rows)["C -O2, serial"]
+    print(f"{RUNS} starts x {T_FINAL:g} s, RK4 dt = {DT:g}: {STEPS:.3g} trajectory-steps")
+    print(f"{'':44s} {'wall (s)':>9s} {'traj-steps/s':>13s} {'vs C serial':>12s}")
+    for name, wall in rows:
+        print(f"{name:44s} {wall:9.3f} {STEPS / wall:13.3g} {base / wall:11.2f}x")
+    print(f"2 threads / 1 thread: {ours[1][0] / ours[2][0]:.2f}x; "
+          f"largest settling-time difference C vs fxsmc: {agree:.2g} s")
+
+    simulate_batch(arm, law, ref, q0s=q0s[:2], dq0s=dq0s[:2], t_final=0.01, dt=DT, integrator="dopri5")  # compile
+    for threads in (1, 2):
+        wall, b = best_of(lambda: simulate_batch(arm, law, ref, q0s=q0s, dq0s=dq0s, threads=threads, t_final=T_FINAL,
+                                                 dt=DT, integrator="dopri5", rtol=1e-6, atol=1e-8), repeat=1)
+        acc = b.info["accepted_steps"]
+        print(f"DOPRI5 (rtol 1e-6, atol 1e-8) per-start step control, {threads} thread(s): {wall:.3f} s; accepted "
+              f"steps per start median {np.median(acc):.0f}, max {acc.max()}; statuses {dict(zip(*np.unique(b.status, return_counts=True)))}")
+    if dask:
+        dask_overhead(q0s, dq0s)
+
+
+def dask_overhead(q0s, dq0s):
+    """One sweep of `fxsmc verify`'s runner, threaded backend against a local dask cluster (2 workers)."""
+    from fxsmc.verify.sweep import Journal, run_sweep
+
+    data = {"controller": {"type": "fcfsmc"}, "simulation": {"t_final": T_FINAL, "dt": DT, "integrator": "rk4"}}
+    cols = {"q0_1": q0s[:, 0], "q0_2": q0s[:, 1], "dq0_1": dq0s[:, 0], "dq0_2": dq0s[:, 1]}
+    with tempfile.TemporaryDirectory() as tmp:
+        walls = {}
+        for backend in ("local", "dask"):
+            j = Journal(Path(tmp) / f"{backend}.csv", "bench")
+            t = time.perf_counter()
+            rows, _ = run_sweep(data, cols, chunk=100, journal=j, resume=False, backend=backend)
+            walls[backend] = time.perf_counter() - t
+            walls[backend + "_rows"] = rows
+    same = all(np.array_equal(walls["local_rows"][k], walls["dask_rows"][k], equal_nan=True) if walls["local_rows"][k].dtype.kind == "f"
+               else np.array_equal(walls["local_rows"][k], walls["dask_rows"][k]) for k in walls["local_rows"])
+    print(f"verify sweep, 10 chunks of 100: threaded {walls['local']:.2f} s, dask local cluster (2 workers, threads) "
+          f"{walls['dask']:.2f} s ({walls['dask'] / walls['local']:.2f}x, cluster start included); rows identical: {same}")
+
+
+if __name__ == "__main__":
+    main(dask="--no-dask" not in sys.argv)

@@ -1,0 +1,66 @@
+"""Fixed time against finite time: settling time against the initial error norm ‖e(0)‖ from
+1e-3 to 1e3 rad for FCFSMC (30-35), Fixed TSMC (70), SFSMC (71) and NFTSMC (72) on the paper's
+arm, beside Theorem 2's T_max (eqs. 44-46). The fixed-time laws' settling time should flatten as
+‖e(0)‖ grows, the finite-time ones' grow; the peak torque says what a motor would need."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..bounds import settling_time_bound
+from ..plants import TwoLinkArm
+from ..plotting import plt
+from ..references import paper_reference
+from ..simulation import simulate_batch
+from ._common import dump, paper_controller, save
+
+LAWS = ("fcfsmc", "fixed-tsmc", "sfsmc", "nftsmc")
+#: ‖e(0)‖ in rad, half a decade apart
+NORMS = np.logspace(-3, 3, 13)
+#: e(0) along (1, 1)/√2 with ė(0) = 0: both joints start equally far from q_d(0)
+DIRECTION = np.array([1.0, 1.0]) / np.sqrt(2.0)
+
+
+def run(out: Path, t_final: float = 6.0, dt: float = 1e-5, M0: str = "nominal", progress=None) -> dict:
+    qd0, dqd0 = paper_reference().evaluate(0.0)[:2]
+    q0s = qd0 + NORMS[:, None] * DIRECTION
+    dq0s = np.repeat(dqd0[None, :], NORMS.size, axis=0)
+    bound = settling_time_bound(2, **{k: getattr(paper_controller("fcfsmc", M0=M0), k)
+                                      for k in ("k", "K0", "K1", "K2", "r", "p", "q", "m1", "m2")})
+    table = {}
+    for j, name in enumerate(LAWS):
+        b = simulate_batch(TwoLinkArm.paper_true(), paper_controller(name, M0=M0), paper_reference(), q0s=q0s,
+                           dq0s=dq0s, t_final=t_final, dt=dt, integrator="rk4")
+        settled = b.settled
+        st = np.where(settled, np.nanmax(np.where(np.isnan(b.settling_time), -np.inf, b.settling_time), axis=1), np.nan)
+        table[name] = dict(settling_time=[None if np.isnan(v) else float(v) for v in st],
+                           peak_torque=[float(v) if np.isfinite(v) else None for v in b.peak_torque],
+                           status=[str(s) if ok or s != "ok" else "not-settled" for s, ok in zip(b.status, settled)],
+                           message=[str(m) for m in b.message])
+        if progress:
+            progress((j + 1) / len(LAWS))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for name in LAWS:
+        st = np.array([np.nan if v is None else v for v in table[name]["settling_time"]])
+        pk = np.array([np.nan if v is None else v for v in table[name]["peak_torque"]])
+        line, = axes[0].semilogx(NORMS, st, "o-", label=name)
+        bad = np.isnan(st)
+        if bad.any():
+            axes[0].semilogx(NORMS[bad], np.full(bad.sum(), t_final), "x", color=line.get_color(), ms=9)
+        axes[1].loglog(NORMS, pk, "o-", label=name)
+    axes[0].axhline(bound.T_max, color="k", ls="--", label=f"T_max = {bound.T_max:.3g} s")
+    axes[0].axhline(t_final, color="0.6", ls=":", lw=1)
+    axes[0].set_xlabel("‖e(0)‖ (rad)")
+    axes[0].set_ylabel("settling time (s), later joint")
+    axes[0].set_title(f"x: not settled within {t_final:g} s or diverged")
+    axes[0].legend(fontsize=8)
+    axes[1].set_xlabel("‖e(0)‖ (rad)")
+    axes[1].set_ylabel("peak |τ| (Nm)")
+    axes[1].set_title("torque the law asks for")
+    fig.tight_layout()
+    data = dict(initial_error_norm=NORMS.tolist(), direction=DIRECTION.tolist(), t_final=t_final, dt=dt,
+                integrator="rk4", bound=dict(T_r=bound.T_r, T_s=bound.T_s, T_max=bound.T_max), laws=table)
+    files = [save(fig, out, "fixed_time_vs_error.png"), dump(out, "fixed_time.json", data)]
+    return dict(files=files, **data)
