@@ -60,6 +60,9 @@ def c_batch(tmp: str, openmp: bool):
 
 
 def main(dask: bool = True) -> None:
+    import os
+
+    print(f"load average before the run: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores (other work skews the 2-thread rows)")
     q0s, dq0s = starts()
     arm, law, ref = TwoLinkArm.paper_true(), FCFSMC(), paper_reference()
     run = dict(t_final=T_FINAL, dt=DT, integrator="rk4")
@@ -87,12 +90,18 @@ def main(dask: bool = True) -> None:
           f"largest settling-time difference C vs fxsmc: {agree:.2g} s")
 
     simulate_batch(arm, law, ref, q0s=q0s[:2], dq0s=dq0s[:2], t_final=0.01, dt=DT, integrator="dopri5")  # compile
-    for threads in (1, 2):
-        wall, b = best_of(lambda: simulate_batch(arm, law, ref, q0s=q0s, dq0s=dq0s, threads=threads, t_final=T_FINAL,
-                                                 dt=DT, integrator="dopri5", rtol=1e-6, atol=1e-8), repeat=1)
-        acc = b.info["accepted_steps"]
-        print(f"DOPRI5 (rtol 1e-6, atol 1e-8) per-start step control, {threads} thread(s): {wall:.3f} s; accepted "
-              f"steps per start median {np.median(acc):.0f}, max {acc.max()}; statuses {dict(zip(*np.unique(b.status, return_counts=True)))}")
+    # the metrics grid costs a law evaluation per sample on top of the 7 stages of each step
+    for grid in (1e-4, 1e-3):
+        for threads in (1, 2):
+            wall, b = best_of(lambda: simulate_batch(arm, law, ref, q0s=q0s, dq0s=dq0s, threads=threads,
+                                                     t_final=T_FINAL, dt=grid, integrator="dopri5", rtol=1e-6,
+                                                     atol=1e-8), repeat=1)
+            acc = b.info["accepted_steps"]
+            st = np.max(b.settling_time, axis=1)  # every run settles here
+            print(f"DOPRI5 rtol 1e-6, per-start step control, metrics grid {grid:g} s, {threads} thread(s): "
+                  f"{wall:.3f} s; accepted steps per start median {np.median(acc):.0f}, max {acc.max()}; "
+                  f"{np.sum(b.status == 'ok')} ok; settling time vs RK4 max |diff| "
+                  f"{np.max(np.abs(st - np.max(ours[1][1].settling_time, axis=1))):.2g} s")
     if dask:
         dask_overhead(q0s, dq0s)
 

@@ -45,10 +45,10 @@ def run(out: Path, t_final: float = 6.0, dt: float = 1e-5, M0: str = "nominal", 
     for name in LAWS:
         st = np.array([np.nan if v is None else v for v in table[name]["settling_time"]])
         pk = np.array([np.nan if v is None else v for v in table[name]["peak_torque"]])
-        line, = axes[0].semilogx(NORMS, st, "o-", label=name)
+        line, = axes[0].loglog(NORMS, st, "o-", label=name)
         bad = np.isnan(st)
         if bad.any():
-            axes[0].semilogx(NORMS[bad], np.full(bad.sum(), t_final), "x", color=line.get_color(), ms=9)
+            axes[0].loglog(NORMS[bad], np.full(bad.sum(), t_final), "x", color=line.get_color(), ms=9)
         axes[1].loglog(NORMS, pk, "o-", label=name)
     axes[0].axhline(bound.T_max, color="k", ls="--", label=f"T_max = {bound.T_max:.3g} s")
     axes[0].axhline(t_final, color="0.6", ls=":", lw=1)
@@ -58,7 +58,7 @@ def run(out: Path, t_final: float = 6.0, dt: float = 1e-5, M0: str = "nominal", 
     axes[0].legend(fontsize=8)
     axes[1].set_xlabel("‖e(0)‖ (rad)")
     axes[1].set_ylabel("peak |τ| (Nm)")
-    axes[1].set_title("torque the law asks for")
+    axes[1].set_title("torque the law asks for (diverged runs: until they stop)")
     fig.tight_layout()
     data = dict(initial_error_norm=NORMS.tolist(), direction=DIRECTION.tolist(), t_final=t_final, dt=dt,
                 integrator="rk4", bound=dict(T_r=bound.T_r, T_s=bound.T_s, T_max=bound.T_max), laws=table)
