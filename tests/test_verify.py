@@ -211,3 +211,17 @@ def test_cli_errors_exit_2_and_write_nothing(scenario, tmp_path, args, words):
     bad = scenario(body=SCENARIO.replace("[-2.0, 2.0]", "[2.0, -2.0]"))
     res = CliRunner().invoke(app, ["verify", str(bad), "--out", str(out)])
     assert res.exit_code == 2 and "q0[0]" in res.output and not out.exists()
+
+
+def test_fixed_time_study_flattens_for_the_fixed_time_laws_and_grows_for_nftsmc(tmp_path, monkeypatch):
+    from fxsmc.experiments import fixed_time
+
+    monkeypatch.setattr(fixed_time, "NORMS", np.array([1e-2, 1.0, 1e2]))
+    r = fixed_time.run(tmp_path, t_final=6.0, dt=1e-4)
+    st = {name: r["laws"][name]["settling_time"] for name in fixed_time.LAWS}
+    for name in ("fcfsmc", "fixed-tsmc"):
+        assert st[name][2] < 2.0 < r["bound"]["T_max"]  # 100 rad: still under 2 s
+        assert st[name][2] < 2.0 * st[name][1]
+    assert st["nftsmc"][2] > st["nftsmc"][1] + 2.0  # finite time: grows with the error
+    assert r["laws"]["fcfsmc"]["peak_torque"][2] > 1e6  # and the torque a motor would need
+    assert sorted(r["files"]) == ["fixed_time.json", "fixed_time_vs_error.png"]

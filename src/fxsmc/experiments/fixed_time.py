@@ -23,6 +23,11 @@ NORMS = np.logspace(-3, 3, 13)
 DIRECTION = np.array([1.0, 1.0]) / np.sqrt(2.0)
 
 
+def _later_joint(b) -> np.ndarray:
+    """Settling time of the later joint per run (NaN unless every joint settled)."""
+    return np.where(b.settled, np.max(np.nan_to_num(b.settling_time, nan=np.inf), axis=1), np.nan)
+
+
 def run(out: Path, t_final: float = 6.0, dt: float = 1e-5, M0: str = "nominal", progress=None) -> dict:
     qd0, dqd0 = paper_reference().evaluate(0.0)[:2]
     q0s = qd0 + NORMS[:, None] * DIRECTION
@@ -31,14 +36,24 @@ def run(out: Path, t_final: float = 6.0, dt: float = 1e-5, M0: str = "nominal", 
                                       for k in ("k", "K0", "K1", "K2", "r", "p", "q", "m1", "m2")})
     table = {}
     for j, name in enumerate(LAWS):
-        b = simulate_batch(TwoLinkArm.paper_true(), paper_controller(name, M0=M0), paper_reference(), q0s=q0s,
-                           dq0s=dq0s, t_final=t_final, dt=dt, integrator="rk4")
-        settled = b.settled
-        st = np.where(settled, np.nanmax(np.where(np.isnan(b.settling_time), -np.inf, b.settling_time), axis=1), np.nan)
+        law = paper_controller(name, M0=M0)
+        b = simulate_batch(TwoLinkArm.paper_true(), law, paper_reference(), q0s=q0s, dq0s=dq0s, t_final=t_final, dt=dt,
+                           integrator="rk4")
+        st, peak, status, message = _later_joint(b), b.peak_torque.copy(), b.status.copy(), b.message.copy()
+        used = np.full(NORMS.size, dt)
+        # at large ‖e(0)‖ the torques make the loop stiff and RK4 at dt can blow up where the law
+        # does not: rerun those starts at dt / 10 and say which step each point used
+        bad = np.flatnonzero(status == "diverged")
+        if bad.size:
+            fine = simulate_batch(TwoLinkArm.paper_true(), law, paper_reference(), q0s=q0s[bad], dq0s=dq0s[bad],
+                                  t_final=t_final, dt=dt / 10, integrator="rk4")
+            st[bad], peak[bad], status[bad], message[bad] = _later_joint(fine), fine.peak_torque, fine.status, fine.message
+            used[bad] = dt / 10
         table[name] = dict(settling_time=[None if np.isnan(v) else float(v) for v in st],
-                           peak_torque=[float(v) if np.isfinite(v) else None for v in b.peak_torque],
-                           status=[str(s) if ok or s != "ok" else "not-settled" for s, ok in zip(b.status, settled)],
-                           message=[str(m) for m in b.message])
+                           peak_torque=[float(v) if np.isfinite(v) else None for v in peak],
+                           status=[("not-settled" if s == "ok" and np.isnan(v) else str(s)) for s, v in zip(status, st)],
+                           message=[str(m) for m in message], dt=used.tolist(),
+                           diverged_at_dt=[bool(k in bad) for k in range(NORMS.size)])
         if progress:
             progress((j + 1) / len(LAWS))
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
@@ -54,7 +69,7 @@ def run(out: Path, t_final: float = 6.0, dt: float = 1e-5, M0: str = "nominal", 
     axes[0].axhline(t_final, color="0.6", ls=":", lw=1)
     axes[0].set_xlabel("‖e(0)‖ (rad)")
     axes[0].set_ylabel("settling time (s), later joint")
-    axes[0].set_title(f"x: not settled within {t_final:g} s or diverged")
+    axes[0].set_title(f"x: not settled within {t_final:g} s or diverged (also at dt/10)")
     axes[0].legend(fontsize=8)
     axes[1].set_xlabel("‖e(0)‖ (rad)")
     axes[1].set_ylabel("peak |τ| (Nm)")
