@@ -66,13 +66,19 @@ def main(dask: bool = True) -> None:
     q0s, dq0s = starts()
     arm, law, ref = TwoLinkArm.paper_true(), FCFSMC(), paper_reference()
     run = dict(t_final=T_FINAL, dt=DT, integrator="rk4")
-    simulate_batch(arm, law, ref, q0s=q0s[:2], dq0s=dq0s[:2], **dict(run, t_final=0.01))  # compile
+    for fast in (False, True):  # compile
+        simulate_batch(arm, law, ref, q0s=q0s[:2], dq0s=dq0s[:2], fast=fast, **dict(run, t_final=0.01))
     rows = []
-    ours = {}
+    ours, lanes = {}, {}
+    for threads in (1, 2):
+        wall, b = best_of(lambda: simulate_batch(arm, law, ref, q0s=q0s, dq0s=dq0s, threads=threads, fast=False, **run))
+        ours[threads] = (wall, b)
+        rows.append((f"fxsmc simulate_batch generic, {threads} thread{'s' * (threads > 1)}", wall))
     for threads in (1, 2):
         wall, b = best_of(lambda: simulate_batch(arm, law, ref, q0s=q0s, dq0s=dq0s, threads=threads, **run))
-        ours[threads] = (wall, b)
-        rows.append((f"fxsmc simulate_batch, {threads} thread{'s' * (threads > 1)}", wall))
+        assert b.info["path"] == "lanes"
+        lanes[threads] = (wall, b)
+        rows.append((f"fxsmc simulate_batch lanes (SIMD), {threads} thread{'s' * (threads > 1)}", wall))
     with tempfile.TemporaryDirectory() as tmp:
         for openmp in (False, True):
             fn = c_batch(tmp, openmp)
@@ -86,8 +92,15 @@ def main(dask: bool = True) -> None:
     print(f"{'':44s} {'wall (s)':>9s} {'traj-steps/s':>13s} {'vs C serial':>12s}")
     for name, wall in rows:
         print(f"{name:44s} {wall:9.3f} {STEPS / wall:13.3g} {base / wall:11.2f}x")
-    print(f"2 threads / 1 thread: {ours[1][0] / ours[2][0]:.2f}x; "
+    print(f"2 threads / 1 thread: generic {ours[1][0] / ours[2][0]:.2f}x, lanes {lanes[1][0] / lanes[2][0]:.2f}x; "
+          f"lanes / generic on 1 thread {ours[1][0] / lanes[1][0]:.2f}x; "
           f"largest settling-time difference C vs fxsmc: {agree:.2g} s")
+    g, f = ours[1][1], lanes[1][1]
+    same = np.array_equal(g.settling_time, f.settling_time, equal_nan=True)
+    worst = max(float(np.max(np.abs(getattr(f, k) - getattr(g, k)) / np.abs(getattr(g, k))))
+                for k in ("total_variation", "mae", "energy_sum", "torque_max"))
+    print(f"lanes vs generic: settling times identical {same}; largest relative difference of TV, MAE, energy, "
+          f"max torque {worst:.2g}")
 
     simulate_batch(arm, law, ref, q0s=q0s[:2], dq0s=dq0s[:2], t_final=0.01, dt=DT, integrator="dopri5")  # compile
     # the metrics grid costs a law evaluation per sample on top of the 7 stages of each step
@@ -97,11 +110,11 @@ def main(dask: bool = True) -> None:
                                                      t_final=T_FINAL, dt=grid, integrator="dopri5", rtol=1e-6,
                                                      atol=1e-8), repeat=1)
             acc = b.info["accepted_steps"]
-            st = np.max(b.settling_time, axis=1)  # every run settles here
+            st = np.max(b.settling_time, axis=1)
             print(f"DOPRI5 rtol 1e-6, per-start step control, metrics grid {grid:g} s, {threads} thread(s): "
                   f"{wall:.3f} s; accepted steps per start median {np.median(acc):.0f}, max {acc.max()}; "
                   f"{np.sum(b.status == 'ok')} ok; settling time vs RK4 max |diff| "
-                  f"{np.max(np.abs(st - np.max(ours[1][1].settling_time, axis=1))):.2g} s")
+                  f"{np.nanmax(np.abs(st - np.max(ours[1][1].settling_time, axis=1))):.2g} s")
     if dask:
         dask_overhead(q0s, dq0s)
 

@@ -113,11 +113,12 @@ def test_verify_json_agrees_with_runs_csv_and_each_row_with_simulate(scenario, t
     assert data["peak_torque"]["max"] == max(float(r["peak_torque"]) for r in rows if r["status"] != "diverged")
     assert data["bound"]["applies"] and data["bound"]["T_max"] == pytest.approx(data["bound"]["T_r"] + data["bound"]["T_s"])
     assert sum(data["status_counts"].values()) == 48
-    # the worst row is the closed loop simulate() runs from that start
+    # the worst row is the closed loop simulate() runs from that start (the sweep runs the batch's
+    # lane path, equal to the generic loop up to rounding: the same sample, or the next)
     w = data["worst"]
     r = simulate(TwoLinkArm.paper_true(), FCFSMC(), paper_reference(), q0=w["q0"], dq0=w["dq0"], t_final=0.6,
                  dt=5e-4, settling_threshold=1e-2)
-    assert max(r.metrics.settling_time) == w["settling_time"]
+    assert max(r.metrics.settling_time) == pytest.approx(w["settling_time"], abs=5e-4)
     assert not journal_path(out).exists()
     assert s["run"]["chunks"] == 5
 
@@ -182,7 +183,7 @@ def test_search_reports_a_start_in_the_box_whose_settling_time_simulate_confirms
     r = simulate(TwoLinkArm.paper_true(), FCFSMC(), paper_reference(), q0=f["q0"], dq0=f["dq0"], t_final=0.6, dt=5e-4,
                  settling_threshold=1e-2)
     if f["settled"]:
-        assert max(r.metrics.settling_time) == f["settling_time"]
+        assert max(r.metrics.settling_time) == pytest.approx(f["settling_time"], abs=5e-4)
         assert f["vs_sampled_worst"] == pytest.approx(f["settling_time"] - s["worst"]["settling_time"])
     else:  # the search found a start that does not settle within the horizon: simulate agrees
         assert None in r.metrics.settling_time and f["settling_time"] is None and f["status"] == "not-settled"

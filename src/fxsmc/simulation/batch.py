@@ -19,7 +19,7 @@ import numpy as np
 from numba import prange
 
 from .._jit import jit
-from .._kinds import INTEGRATOR_DOPRI5, STATUS_OK
+from .._kinds import INTEGRATOR_DOPRI5, INTEGRATOR_EULER, INTEGRATOR_RK4, STATUS_OK, VELOCITY_TRUE
 from .._validation import ParameterError
 from ..controllers import Controller
 from ..controllers.base import LawData
@@ -27,7 +27,7 @@ from ..metrics import Metrics, new_accumulator
 from ..plants import Plant
 from ..plants._dispatch import PlantData
 from ..signals import Signal, SignalData
-from . import _loop
+from . import _lanes, _loop
 from ._system import System, new_workspace, record_width
 from .simulate import _STATUS, prepare_run, result_from_record
 
@@ -112,6 +112,23 @@ def _run_dopri5_batch(plant, model, law, states, plant_pars, reference, dist_kin
                                                  stage, counters[r])
 
 
+def _lanes_do_not_apply(plant, controller, prep, disturbance_scale, keep) -> str:
+    """Why the lane path of :mod:`._lanes` cannot run this batch ("" if it can)."""
+    from ..controllers.fcfsmc import FixedTimeSMC
+    from ..plants import TwoLinkArm
+
+    cfg = prep.cfg
+    checks = (
+        (isinstance(plant, TwoLinkArm) and isinstance(controller.model, TwoLinkArm), "the plant and model are not TwoLinkArm"),
+        (isinstance(controller, FixedTimeSMC) and controller.state_size == 0, "the law is not FCFSMC or Fixed TSMC"),
+        (cfg.integrator in (INTEGRATOR_RK4, INTEGRATOR_EULER), "the integrator is not fixed-step"),
+        (cfg.quantum == 0.0 and cfg.velocity == VELOCITY_TRUE, "the sensor is not exact"),
+        (disturbance_scale is None, "a per-run disturbance_scale is given"),
+        (not keep, "trajectories are kept"),
+    )
+    return "; ".join(why for ok, why in checks if not ok)
+
+
 def simulate_batch(
     plant: Plant,
     controller: Controller,
@@ -127,6 +144,7 @@ def simulate_batch(
     threads: int | None = None,
     chunk: int | None = None,
     progress: Callable[[float], None] | None = None,
+    fast: bool | None = None,
     **run,
 ) -> BatchResult:
     """Run one closed loop from many initial states (and plant variations) in parallel.
@@ -142,6 +160,10 @@ def simulate_batch(
     threads : worker threads (default: Numba's, one per core); results do not depend on it.
     chunk : runs per parallel call (progress is reported after each).
     progress : called with the completed fraction.
+    fast : use the structure-of-arrays path of :mod:`._lanes` (8 runs per SIMD lane group;
+        same results up to libm rounding, tested) when it applies: the two-link arm under FCFSMC
+        or Fixed TSMC, fixed step, exact sensor, no disturbance scale, no kept trajectories.
+        None (default): whenever it applies; False: never; True: required (an error if not).
     **run : the settings of :func:`~fxsmc.simulate` (t_final, dt, integrator, control_period,
         torque_limit, sensor, settling_threshold, divergence_limit, t0, rtol, atol, max_steps).
         With ``integrator="dopri5"`` every run has its own adaptive step control, and the
@@ -193,6 +215,18 @@ def simulate_batch(
     done = np.zeros(runs, dtype=np.int64)
     counters = np.zeros((runs, 4), dtype=np.int64)
     chunk = runs if chunk is None else max(int(chunk), 1)
+    why_not = _lanes_do_not_apply(plant, controller, prep, disturbance_scale, keep)
+    if fast and why_not:
+        raise ParameterError(f"fast=True, but the lane path does not apply: {why_not}")
+    lanes = not why_not if fast is None else bool(fast)
+    if lanes:
+        names = plant.layout.names
+        arm = np.ascontiguousarray(plant_pars[:, [names.index(k) for k in _lanes.ARM]])
+        nom = np.array([float(getattr(controller.model, k)) for k in _lanes.ARM])
+        gains = controller.gain_values()
+        G = np.ascontiguousarray(np.stack([np.broadcast_to(np.asarray(gains[k], dtype=float), (n,)) for k in
+                                           ("K0", "K1", "K2")]))
+        lp = _lanes.law_vector(controller)
     previous = numba.get_num_threads()
     if threads is not None:
         numba.set_num_threads(int(threads))
@@ -203,7 +237,11 @@ def simulate_batch(
             args = (system.plant, system.model, system.law, states[a:b], plant_pars[a:b], system.reference,
                     system.disturbance.kind, dist_pars[a:b], system.tau_max, cfg, prep.cfg, kept[a:b], x0[a:b],
                     accs[a:b], records, codes[a:b], done[a:b])
-            if adaptive:
+            if lanes:
+                _lanes.run_lanes(arm[a:b], nom, lp, G, system.reference.kind, system.reference.par,
+                                 system.disturbance.kind, system.disturbance.par, system.tau_max, prep.cfg, x0[a:b],
+                                 accs[a:b], codes[a:b], done[a:b])
+            elif adaptive:
                 _run_dopri5_batch(*args, counters[a:b], controller.model.workspace_size(), plant.workspace_size())
             else:
                 _run_fixed_batch(*args, controller.model.workspace_size(), plant.workspace_size())
@@ -229,7 +267,7 @@ def simulate_batch(
     steps = int(counters[:, 0].sum()) if adaptive else int(np.maximum(done - 1, 0).sum())
     info = dict(prep.info, runs=runs, wall_time_s=wall, trajectory_steps=steps,
                 throughput_traj_steps_per_s=steps / wall if wall > 0 else float("inf"),
-                threads=int(threads) if threads is not None else previous)
+                threads=int(threads) if threads is not None else previous, path="lanes" if lanes else "generic")
     if adaptive:
         info.update(accepted_steps=counters[:, 0].copy(), rejected_steps=counters[:, 1].copy(),
                     rhs_evaluations=int(counters[:, 2].sum()))
