@@ -129,6 +129,11 @@ def test_dask_equals_local_and_resume_equals_an_uninterrupted_run(scenario, tmp_
     verify(path, tmp_path / "dask", backend="dask")
     ref = (tmp_path / "local" / "runs.csv").read_text()
     assert (tmp_path / "dask" / "runs.csv").read_text() == ref
+    from dask.distributed import LocalCluster
+
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster:
+        verify(path, tmp_path / "remote", backend="dask", scheduler=cluster.scheduler_address)
+    assert (tmp_path / "remote" / "runs.csv").read_text() == ref
 
     class Stop(Exception):
         pass

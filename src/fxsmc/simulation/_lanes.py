@@ -12,9 +12,11 @@ generic loop (:mod:`._loop`) and nothing else:
   (tests/test_batch.py), so a run's trajectory differs from the generic loop's by rounding only.
 * the reference q_d(t) and the disturbance τ_d(t) are evaluated once per step for all 8 lanes.
 
-The law's formulas are the same inline functions as the generic law's (fxsmc.functions), in the
-same order; no fastmath (no reassociation, no contraction). :func:`applies` says when the batch
-engine may use this path; ``simulate_batch(..., fast=False)`` forces the generic one.
+The law's formulas are the generic law's (controllers.fcfsmc, fxsmc.functions) in the same order;
+at p = 0.5, q = 1.5 (Table 1) the square-root paths of ``functions._pow`` are written out
+(:func:`_half_terms`) so that no exponent is tested per lane. No fastmath (no reassociation, no
+contraction). ``simulate_batch`` uses this path where it applies (``batch._lanes_do_not_apply``);
+``fast=False`` forces the generic one. Agreement with the generic loop: docs/verify.md.
 """
 
 from __future__ import annotations
