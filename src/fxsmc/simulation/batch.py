@@ -114,13 +114,17 @@ def _run_dopri5_batch(plant, model, law, states, plant_pars, reference, dist_kin
 
 def _lanes_do_not_apply(plant, controller, prep, disturbance_scale, keep) -> str:
     """Why the lane path of :mod:`._lanes` cannot run this batch ("" if it can)."""
-    from ..controllers.fcfsmc import FixedTimeSMC
+    from .._kinds import PLANT_TWO_LINK
+    from ..controllers.fcfsmc import FixedTimeSMC, fixed_time_smc_law
     from ..plants import TwoLinkArm
 
     cfg = prep.cfg
+    arms = all(isinstance(p, TwoLinkArm) and p.kind == PLANT_TWO_LINK for p in (plant, controller.model))
+    law = (isinstance(controller, FixedTimeSMC) and type(controller).kernel is fixed_time_smc_law
+           and controller.state_size == 0)
     checks = (
-        (isinstance(plant, TwoLinkArm) and isinstance(controller.model, TwoLinkArm), "the plant and model are not TwoLinkArm"),
-        (isinstance(controller, FixedTimeSMC) and controller.state_size == 0, "the law is not FCFSMC or Fixed TSMC"),
+        (arms, "the plant and the law's model are not the two-link arm of eq. (68)"),
+        (law, "the law is not FCFSMC or Fixed TSMC"),
         (cfg.integrator in (INTEGRATOR_RK4, INTEGRATOR_EULER), "the integrator is not fixed-step"),
         (cfg.quantum == 0.0 and cfg.velocity == VELOCITY_TRUE, "the sensor is not exact"),
         (disturbance_scale is None, "a per-run disturbance_scale is given"),
