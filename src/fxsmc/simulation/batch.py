@@ -19,7 +19,7 @@ import numpy as np
 from numba import prange
 
 from .._jit import jit
-from .._kinds import INTEGRATOR_DOPRI5, STATUS_OK
+from .._kinds import INTEGRATOR_DOPRI5, INTEGRATOR_EULER, INTEGRATOR_RK4, STATUS_OK, VELOCITY_TRUE
 from .._validation import ParameterError
 from ..controllers import Controller
 from ..controllers.base import LawData
@@ -27,7 +27,7 @@ from ..metrics import Metrics, new_accumulator
 from ..plants import Plant
 from ..plants._dispatch import PlantData
 from ..signals import Signal, SignalData
-from . import _loop
+from . import _lanes, _loop
 from ._system import System, new_workspace, record_width
 from .simulate import _STATUS, prepare_run, result_from_record
 
@@ -72,7 +72,7 @@ class BatchResult:
         return (self.status == "ok") & np.all(np.isfinite(self.settling_time), axis=1)
 
 
-@jit(parallel=True)
+@jit(parallel=True, nogil=True)
 def _run_fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept,
                      kept, x0, accs, records, codes, done, model_work, plant_work):
     runs, n = x0.shape[0], x0.shape[2]
@@ -91,6 +91,48 @@ def _run_fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind
                                                 np.zeros((1, records.shape[2])))
 
 
+@jit(parallel=True, nogil=True)
+def _run_dopri5_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept,
+                      kept, x0, accs, records, codes, done, counters, model_work, plant_work):
+    """Adaptive DOPRI5 per run: each run has its own step control (``counters`` (runs, 4))."""
+    runs, n = x0.shape[0], x0.shape[2]
+    for r in prange(runs):
+        system = System(PlantData(plant.kind, plant_pars[r], plant.terms), model,
+                        LawData(law.par, law.gains, states[r], law.fn), reference,
+                        SignalData(dist_kind, dist_pars[r]), tau_max)
+        ws = new_workspace(n, model_work, plant_work)
+        x = x0[r].copy()
+        K = np.zeros((7, 2, n))
+        stage = np.zeros((4, 2, n))
+        if kept[r] >= 0:
+            codes[r], done[r] = _loop.run_dopri5(system, cfg_kept, x, ws, accs[r], records[kept[r]], K, stage,
+                                                 counters[r])
+        else:
+            codes[r], done[r] = _loop.run_dopri5(system, cfg, x, ws, accs[r], np.zeros((1, records.shape[2])), K,
+                                                 stage, counters[r])
+
+
+def _lanes_do_not_apply(plant, controller, prep, disturbance_scale, keep) -> str:
+    """Why the lane path of :mod:`._lanes` cannot run this batch ("" if it can)."""
+    from .._kinds import PLANT_TWO_LINK
+    from ..controllers.fcfsmc import FixedTimeSMC, fixed_time_smc_law
+    from ..plants import TwoLinkArm
+
+    cfg = prep.cfg
+    arms = all(isinstance(p, TwoLinkArm) and p.kind == PLANT_TWO_LINK for p in (plant, controller.model))
+    law = (isinstance(controller, FixedTimeSMC) and type(controller).kernel is fixed_time_smc_law
+           and controller.state_size == 0)
+    checks = (
+        (arms, "the plant and the law's model are not the two-link arm of eq. (68)"),
+        (law, "the law is not FCFSMC or Fixed TSMC"),
+        (cfg.integrator in (INTEGRATOR_RK4, INTEGRATOR_EULER), "the integrator is not fixed-step"),
+        (cfg.quantum == 0.0 and cfg.velocity == VELOCITY_TRUE, "the sensor is not exact"),
+        (disturbance_scale is None, "a per-run disturbance_scale is given"),
+        (not keep, "trajectories are kept"),
+    )
+    return "; ".join(why for ok, why in checks if not ok)
+
+
 def simulate_batch(
     plant: Plant,
     controller: Controller,
@@ -106,6 +148,7 @@ def simulate_batch(
     threads: int | None = None,
     chunk: int | None = None,
     progress: Callable[[float], None] | None = None,
+    fast: bool | None = None,
     t_final: float = 5.0,
     dt: float = 1e-5,
     integrator: str = "rk4",
@@ -115,6 +158,9 @@ def simulate_batch(
     settling_threshold: float = 1e-4,
     divergence_limit: float = 1e6,
     t0: float = 0.0,
+    rtol: float | None = None,
+    atol: float | None = None,
+    max_steps: int | None = None,
 ) -> BatchResult:
     """Run one closed loop from many initial states (and plant variations) in parallel.
 
@@ -129,8 +175,14 @@ def simulate_batch(
     threads : worker threads (default: Numba's, one per core); results do not depend on it.
     chunk : runs per parallel call (progress is reported after each).
     progress : called with the completed fraction.
+    fast : use the structure-of-arrays path of :mod:`._lanes` (8 runs per SIMD lane group;
+        same results up to libm rounding, tested) when it applies: the two-link arm under FCFSMC
+        or Fixed TSMC, fixed step, exact sensor, no disturbance scale, no kept trajectories.
+        None (default): whenever it applies; False: never; True: required (an error if not).
     t_final, dt, integrator, control_period, torque_limit, sensor, settling_threshold,
-    divergence_limit, t0 : as for :func:`~fxsmc.simulate`; fixed-step integrators only here.
+    divergence_limit, t0, rtol, atol, max_steps : as for :func:`~fxsmc.simulate`. With
+        ``integrator="dopri5"`` every run has its own adaptive step control, and the trajectory
+        steps counted in ``info`` are the accepted steps.
     """
     q0s = np.ascontiguousarray(np.atleast_2d(np.asarray(q0s, dtype=float)))
     runs = q0s.shape[0]
@@ -142,9 +194,8 @@ def simulate_batch(
     prep = prepare_run(plant, controller, reference, disturbance, q0=q0s[0], dq0=dq0s[0], keep_every=keep_every,
                        t_final=t_final, dt=dt, integrator=integrator, control_period=control_period,
                        torque_limit=torque_limit, sensor=sensor, settling_threshold=settling_threshold,
-                       divergence_limit=divergence_limit, t0=t0)
-    if prep.cfg.integrator == INTEGRATOR_DOPRI5:
-        raise ParameterError("simulate_batch runs fixed-step integrators ('rk4', 'euler')")
+                       divergence_limit=divergence_limit, t0=t0, rtol=rtol, atol=atol, max_steps=max_steps)
+    adaptive = prep.cfg.integrator == INTEGRATOR_DOPRI5
     n = plant.n
     for name, arr in (("q0s", q0s), ("dq0s", dq0s)):
         if arr.shape[1] != n:
@@ -180,7 +231,20 @@ def simulate_batch(
     accs = np.repeat(new_accumulator(n)[None, :], runs, axis=0)
     codes = np.zeros(runs, dtype=np.int64)
     done = np.zeros(runs, dtype=np.int64)
+    counters = np.zeros((runs, 4), dtype=np.int64)
     chunk = runs if chunk is None else max(int(chunk), 1)
+    why_not = _lanes_do_not_apply(plant, controller, prep, disturbance_scale, keep)
+    if fast and why_not:
+        raise ParameterError(f"fast=True, but the lane path does not apply: {why_not}")
+    lanes = not why_not if fast is None else bool(fast)
+    if lanes:
+        names = plant.layout.names
+        arm = np.ascontiguousarray(plant_pars[:, [names.index(k) for k in _lanes.ARM]])
+        nom = np.array([float(getattr(controller.model, k)) for k in _lanes.ARM])
+        gains = controller.gain_values()
+        G = np.ascontiguousarray(np.stack([np.broadcast_to(np.asarray(gains[k], dtype=float), (n,)) for k in
+                                           ("K0", "K1", "K2")]))
+        lp = _lanes.law_vector(controller)
     previous = numba.get_num_threads()
     if threads is not None:
         numba.set_num_threads(int(threads))
@@ -188,10 +252,17 @@ def simulate_batch(
     try:
         for a in range(0, runs, chunk):
             b = min(a + chunk, runs)
-            _run_fixed_batch(system.plant, system.model, system.law, states[a:b], plant_pars[a:b], system.reference,
-                             system.disturbance.kind, dist_pars[a:b], system.tau_max, cfg, prep.cfg, kept[a:b],
-                             x0[a:b], accs[a:b], records, codes[a:b], done[a:b], controller.model.workspace_size(),
-                             plant.workspace_size())
+            args = (system.plant, system.model, system.law, states[a:b], plant_pars[a:b], system.reference,
+                    system.disturbance.kind, dist_pars[a:b], system.tau_max, cfg, prep.cfg, kept[a:b], x0[a:b],
+                    accs[a:b], records, codes[a:b], done[a:b])
+            if lanes:
+                _lanes.run_lanes(arm[a:b], nom, lp, G, system.reference.kind, system.reference.par,
+                                 system.disturbance.kind, system.disturbance.par, system.tau_max, prep.cfg, x0[a:b],
+                                 accs[a:b], codes[a:b], done[a:b])
+            elif adaptive:
+                _run_dopri5_batch(*args, counters[a:b], controller.model.workspace_size(), plant.workspace_size())
+            else:
+                _run_fixed_batch(*args, controller.model.workspace_size(), plant.workspace_size())
             if progress:
                 progress(b / runs)
     finally:
@@ -211,10 +282,13 @@ def simulate_batch(
         rows = (d - 1) // keep_every + 1 if d > 0 else 0
         trajectories[r] = result_from_record(records[kept[r], :rows], n, metrics[r], str(status[r]), str(message[r]),
                                              dict(prep.info, run=r))
-    steps = int(np.maximum(done - 1, 0).sum())
+    steps = int(counters[:, 0].sum()) if adaptive else int(np.maximum(done - 1, 0).sum())
     info = dict(prep.info, runs=runs, wall_time_s=wall, trajectory_steps=steps,
                 throughput_traj_steps_per_s=steps / wall if wall > 0 else float("inf"),
-                threads=int(threads) if threads is not None else previous)
+                threads=int(threads) if threads is not None else previous, path="lanes" if lanes else "generic")
+    if adaptive:
+        info.update(accepted_steps=counters[:, 0].copy(), rejected_steps=counters[:, 1].copy(),
+                    rhs_evaluations=int(counters[:, 2].sum()))
     return BatchResult(
         q0=q0s, dq0=dq0s, settling_time=per_joint("settling_time"), torque_min=per_joint("torque_min"),
         torque_max=per_joint("torque_max"), max_torque_jump=per_joint("max_torque_jump"),
