@@ -95,7 +95,7 @@ def _rows(path):
 def test_verify_json_agrees_with_runs_csv_and_each_row_with_simulate(scenario, tmp_path):
     out = tmp_path / "out"
     s = verify(scenario(), out)
-    files = sorted(p.name for p in out.iterdir())
+    files = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
     assert files == ["peak_torque_vs_error.png", "runs.csv", "settling_histogram.png", "settling_vs_error.png",
                      "verify.json"]
     data = json.loads((out / "verify.json").read_text())
