@@ -282,6 +282,7 @@ def export_c_command(
 
 
 @app.command()
+@guarded
 def verify(
     scenario: Path = typer.Argument(..., help="scenario TOML file with a [verify] table"),
     out: Path = typer.Option(..., "--out", help="output folder (verify.json, runs.csv, figures)"),
@@ -303,10 +304,9 @@ def verify(
             s = run_verify(scenario, out, search=search, backend=backend, scheduler=scheduler, resume=resume, yes=yes,
                            chunk=chunk, threads=threads, progress=update)
     except (VerifyError, ValueError) as exc:
-        console.print(f"[red]error:[/red] {exc}")
-        raise typer.Exit(2) from None
+        raise fail(str(exc)) from None
     st, b = s["settling_time"], s["bound"]
-    console.print(f"{s['starts']} starts: settled {100 * s['settled_fraction']:.2f} %, settling time max {st['max']} s, "
+    say(f"{s['starts']} starts: settled {100 * s['settled_fraction']:.2f} %, settling time max {st['max']} s, "
                   f"p99 {st['p99']} s; T_max {b['T_max']} s; {s['throughput_traj_steps_per_s']:.3g} "
                   f"trajectory-steps/s; wrote {out}")
 

@@ -18,19 +18,32 @@ PER_RUN = ("q0", "dq0")
 def plant_parameters(plant, columns: dict[str, np.ndarray], runs: int) -> np.ndarray | None:
     """Per-run true-plant parameter vectors for the varied mass scale and payload, or None.
 
-    ``mass_scale`` multiplies every mass and inertia (``plant.scaled``); ``payload_mass`` is a
-    point mass at the end of link 2 of the two-link arm, where eq. (68) already puts m2, so it adds
-    to m2.
+    ``mass_scale`` multiplies every mass and inertia (``plant.scaled``; for a robot, its
+    ``mass_scale``); ``payload_mass`` is a point mass at the end of link 2 of the two-link arm,
+    where eq. (68) already puts m2, so it adds to m2; for a robot it is the true plant's payload
+    (at the scenario's ``payload_com``), in place of the scenario's own.
     """
     scale = columns.get("mass_scale")
     payload = columns.get("payload_mass")
     if scale is None and payload is None:
         return None
-    if scale is not None and not hasattr(plant, "scaled"):
+    robot = hasattr(plant, "payload_mass")
+    if scale is not None and not (hasattr(plant, "scaled") or robot):
         raise VerifyError(f"[verify] mass_scale: the plant {type(plant).__name__} cannot be scaled")
-    if payload is not None and not isinstance(plant, TwoLinkArm):
+    if payload is not None and not (isinstance(plant, TwoLinkArm) or robot):
         raise VerifyError(f"[verify] payload_mass: the plant {type(plant).__name__} does not take a payload")
     pars = []
+    if robot:
+        import dataclasses
+
+        for r in range(runs):
+            changes = {}
+            if scale is not None:
+                changes["mass_scale"] = plant.mass_scale * float(scale[r])
+            if payload is not None:
+                changes["payload_mass"] = float(payload[r])
+            pars.append(dataclasses.replace(plant, **changes).params())
+        return np.stack(pars)
     for r in range(runs):
         p = plant.scaled(float(scale[r])) if scale is not None else plant
         if payload is not None:
