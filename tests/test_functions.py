@@ -91,7 +91,7 @@ def test_fixed_tsm_continuous_but_slope_jumps_by_one_over_p(p, delta1):
     eps = 1e-10 * delta1
     assert F.fixed_tsm(delta1 - eps, p, delta1) == pytest.approx(F.fixed_tsm(delta1 + eps, p, delta1), rel=1e-8)
     ratio = F.fixed_tsm_slope(delta1 - eps, p, delta1) / F.fixed_tsm_slope(delta1 + eps, p, delta1)
-    assert ratio == pytest.approx(1.0 / p, rel=1e-6)  # NOTES.md item 5
+    assert ratio == pytest.approx(1.0 / p, rel=1e-6)  # paper-notes item 5
 
 
 def test_sfsm_corrected_values_of_notes_item1():

@@ -36,7 +36,7 @@ def test_printed_C_matrix_gives_the_coriolis_vector(arm, rng):
 
 def test_coriolis_vector_matches_lagrangian_from_M(arm, rng):
     """C(q, q̇) q̇ = Ṁ q̇ - ½ ∂(q̇ᵀ M q̇)/∂q, with derivatives of M(q) taken numerically:
-    an independent check that eq. (68)'s C and M belong to the same Lagrangian (NOTES.md item 9)."""
+    an independent check that eq. (68)'s C and M belong to the same Lagrangian (paper-notes item 9)."""
     h = 1e-6
     qs, dqs = random_states(rng, 20)
     for q, dq in zip(qs, dqs):
@@ -71,7 +71,7 @@ def test_inverse_mass_eigenvalues_span_table1_bounds(arm):
     lo, hi = arm.inverse_mass_eigenvalue_range()
     assert lo == pytest.approx(0.0889, abs=1e-4)
     assert hi == pytest.approx(0.197, abs=1e-3)
-    assert 0.09 > lo * 0.99 and hi < 0.2  # Table 1's m1 = 0.09, m2 = 0.2 (NOTES.md item 6)
+    assert 0.09 > lo * 0.99 and hi < 0.2  # Table 1's m1 = 0.09, m2 = 0.2 (paper-notes item 6)
 
 
 @pytest.mark.parametrize("kw, msg", [({"l1": 0.0}, "l1 must satisfy l1 > 0 (eq. 68)"), ({"I2": -1.0}, "I2 must satisfy I2 >= 0")])

@@ -22,7 +22,7 @@ def test_series_derivatives_match_finite_differences(signal):
 
 def test_paper_reference_and_disturbance_values():
     y, dy, _ = paper_reference().evaluate(0.0)
-    assert y == pytest.approx([0.2, 2.0]) and dy == pytest.approx([0.0, 0.0])  # NOTES.md item 4
+    assert y == pytest.approx([0.2, 2.0]) and dy == pytest.approx([0.0, 0.0])  # paper-notes item 4
     t = 0.123
     d = paper_disturbance().evaluate(t)[0]
     w = 200 * math.pi
