@@ -132,5 +132,44 @@ def export_c_command(
     console.print(f"wrote {', '.join(f.name for f in files)} into {out}")
 
 
+@app.command("tune")
+def tune_command(
+    scenario: Path = typer.Argument(..., help="scenario TOML file with a [tune] table"),
+    out: Path = typer.Option(..., "--out", help="output folder: tune.json, pareto.png, best.toml (and study.db)"),
+    storage: str = typer.Option(None, "--storage", help="Optuna RDB storage URL (default sqlite:///OUT/study.db)"),
+    resume: bool = typer.Option(False, "--resume", help="continue the study in the storage (same scenario only)"),
+    prefer: str = typer.Option(None, "--prefer", help="choose the front's best point in this objective, not the knee"),
+    controllers: str = typer.Option(None, "--controllers", help="comma list: one study per law, same budget, compared"),
+    trials: int = typer.Option(None, "--trials", help="trials to run now (default: [tune] trials)"),
+) -> None:
+    """Tune the law's gains for a torque range over a set of starts (Optuna); see docs/tuning.md."""
+    from .tune import TuneError, tune
+
+    laws = [c.strip() for c in controllers.split(",") if c.strip()] if controllers else None
+    bar = Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total} trials"),
+                   TextColumn("Pareto {task.fields[front]}"), TimeElapsedColumn(), console=console, transient=True)
+    tasks = {}
+
+    def update(law, done, total, front):
+        if law not in tasks:
+            tasks[law] = bar.add_task(f"tuning {law}", total=total, front=0)
+        bar.update(tasks[law], completed=done, front=front)
+
+    try:
+        with bar:
+            report = tune(scenario, out, storage=storage, resume=resume, prefer=prefer, controllers=laws,
+                          trials=trials, progress=update)
+    except (TuneError, ValueError, OSError) as exc:
+        console.print(f"error: {exc}", markup=False)
+        raise typer.Exit(2) from None
+    if report["chosen"] is None:
+        console.print(f"no feasible trial in {report['trials']} (see tune.json); wrote {out}", markup=False)
+        raise typer.Exit(1)
+    ho = report["held_out"]
+    console.print(f"{report['trials']} trials, {report['feasible']} feasible, Pareto front {len(report['pareto'])}; "
+                  f"chosen {report['chosen']['params']}: {report['chosen']['objectives']}; held-out feasible "
+                  f"{ho['feasible']}; wrote {out}", markup=False)
+
+
 def main() -> None:  # pragma: no cover
     app()

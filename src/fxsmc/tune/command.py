@@ -1,0 +1,224 @@
+"""``fxsmc tune``: validate everything, open the studies, run the trials, write the outputs.
+
+Order matters for bad input: the scenario, the [tune] table, the options and every study are
+checked before anything is created, so an error leaves no file behind and no study changed.
+"""
+
+from __future__ import annotations
+
+import time
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from .._io import output_set, save_figure, write_json, write_text
+from ..scenario import ScenarioError, build
+from . import study as st
+from .choose import choose
+from .config import TuneConfig, TuneError, parse_tune
+from .objectives import UNKNOWN, WORST
+from .outputs import best_toml, comparison_table, pareto_figure, write_toml
+from .problem import Evaluation, Problem, law_parameters
+from .space import SPACES, restrict
+from .starts import sample_starts
+
+
+@dataclass
+class Plan:
+    """A validated tuning run: one study per law."""
+
+    data: dict
+    scenario_path: Path
+    config: TuneConfig
+    laws: list
+    problems: dict
+    spaces: dict
+    starts: tuple
+    held_out: tuple
+    storage_url: str
+    prefer: str | None
+
+
+def read_scenario(path: Path) -> dict:
+    try:
+        return tomllib.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise TuneError(f"scenario file not found: {path}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise TuneError(f"{path}: not valid TOML: {exc}") from None
+
+
+def plan(path: Path, out: Path, *, storage: str | None = None, prefer: str | None = None,
+         controllers: list[str] | None = None, trials: int | None = None) -> Plan:
+    """Check the scenario, its [tune] table and the options; build one Problem per law."""
+    data = read_scenario(path)
+    tune_raw = data.get("tune", {})
+    try:
+        sc = build({k: v for k, v in data.items() if k != "tune"})
+    except ScenarioError as exc:
+        raise TuneError(str(exc)) from None
+    law = sc.controller.name
+    laws = list(controllers) if controllers else [law]
+    for name in laws:
+        if name not in SPACES:
+            raise TuneError(f"--controllers: {name!r} cannot be tuned; tunable laws: {', '.join(SPACES)}")
+    if len(set(laws)) != len(laws):
+        raise TuneError(f"--controllers names a law twice: {laws}")
+    run = {k: v for k, v in sc.simulation.items() if k not in ("q0", "dq0")}
+    if run.get("integrator", "rk4") == "dopri5":
+        raise TuneError("[simulation] integrator: tuning runs batches, which take a fixed-step integrator ('rk4', 'euler')")
+    n = sc.plant.n
+    config = parse_tune(tune_raw, law if law in SPACES else laws[0], n, run.get("torque_limit"))
+    if trials is not None:
+        if trials < 1:
+            raise TuneError(f"--trials must be >= 1, got {trials}")
+        config = TuneConfig(**{**config.__dict__, "trials": trials})
+    if prefer is not None and prefer not in config.objectives:
+        raise TuneError(f"--prefer {prefer!r} is not an objective of this study; objectives: {', '.join(config.objectives)}")
+    raw_space = tune_raw.get("space", {}) if isinstance(tune_raw, dict) else {}
+    spaces = {name: restrict(name, raw_space, TuneError) if name != law else config.space for name in laws}
+    table = data.get("controller", {})
+    problems = {}
+    for name in laws:
+        problems[name] = Problem(name, sc.plant, sc.controller.model, sc.reference, sc.disturbance, sc.sensor, run,
+                                 law_parameters(table, name), config.torque_limit, config.objectives)
+        try:
+            problems[name].controller({})
+        except ValueError as exc:
+            raise TuneError(f"[controller] the fixed parameters are not valid for {name}: {exc}") from None
+    starts, held_out = sample_starts(config, sc.reference)
+    url = storage or f"sqlite:///{Path(out).resolve() / 'study.db'}"
+    return Plan(data, Path(path), config, laws, problems, spaces, starts, held_out, url, prefer)
+
+
+def study_name(law: str) -> str:
+    return f"fxsmc-tune-{law}"
+
+
+def tune(path, out, *, storage=None, resume=False, prefer=None, controllers=None, trials=None, progress=None) -> dict:
+    """Run the studies and write the outputs into ``out``; returns the tune.json mapping.
+
+    ``progress(law, done, total, pareto_size)`` is called after every trial.
+    """
+    out = Path(out)
+    p = plan(path, out, storage=storage, prefer=prefer, controllers=controllers, trials=trials)
+    if out.exists() and not out.is_dir():
+        raise TuneError(f"--out {out} exists and is not a folder")
+    created = not out.exists()
+    if storage is None:
+        out.mkdir(parents=True, exist_ok=True)
+    try:
+        db = st.open_storage(p.storage_url)
+        digests = {law: st.scenario_hash(p.data, law, p.config.fingerprint()) for law in p.laws}
+        for law in p.laws:  # every check before the first study is created
+            st.check_study(db, study_name(law), digests[law], resume, p.storage_url)
+    except TuneError:
+        if created and storage is None:
+            _remove_new(out)
+        raise
+    results, start = {}, time.perf_counter()
+    for law in p.laws:
+        study = st.open_study(db, study_name(law), digests[law], len(p.config.objectives), p.config.sampler,
+                              p.config.seed)
+        t0 = time.perf_counter()
+        first = len(st.completed(study))
+        st.optimize(study, p.problems[law], p.spaces[law], p.starts, p.config.trials,
+                    None if progress is None else (lambda done, size, law=law: progress(law, done - first, p.config.trials, size)))
+        results[law] = summarise(p, law, study, time.perf_counter() - t0, digests[law])
+    report = dict(results[p.laws[0]])
+    report["wall_time_s"] = time.perf_counter() - start
+    if len(p.laws) > 1:
+        report["laws"] = results
+        report["comparison"] = [dict(law=law, trials=r["trials"], feasible=r["feasible"], chosen=r["chosen"],
+                                     held_out=r["held_out"]) for law, r in results.items()]
+    with output_set(out) as tmp:
+        write_json(tmp / "tune.json", _clean(report))
+        for i, law in enumerate(p.laws):
+            suffix = "" if i == 0 else f"_{law}"
+            r = results[law]
+            save_figure(r.pop("_figure"), tmp / f"pareto{suffix}.png")
+            if r["chosen"] is not None:
+                write_toml(tmp / f"best{suffix}.toml", best_toml(p.data, law, r["chosen"]["params"]))
+        if len(p.laws) > 1:
+            text = (f"# Tuned laws on the same {p.config.starts} held-out starts\n\n"
+                    f"{p.config.trials} trials per law; objectives {', '.join(p.config.objectives)} "
+                    f"(worst start for {', '.join(WORST)}, mean for the rest).\n\n")
+            write_text(tmp / "compare_tuned.md", text + comparison_table(report["comparison"], p.config.objectives))
+    report.pop("_figure", None)
+    return report
+
+
+def summarise(p: Plan, law: str, study, wall: float, digest: str) -> dict:
+    """Front, chosen point, held-out checks and the figure of one law's study."""
+    from .. import plotting
+
+    names = p.config.objectives
+    problem = p.problems[law]
+    trials = st.completed(study)
+    front = st.feasible_front(trials, names)
+    own = problem.evaluate(problem.own_params(p.spaces[law]), p.starts)
+    own_held = problem.evaluate(own.params, p.held_out)
+    pareto = []
+    for t in front:
+        ho = problem.evaluate(dict(t.params), p.held_out)
+        pareto.append(dict(trial=t.number, params=dict(t.params), objectives=_pick(t.user_attrs["objectives"], names),
+                           constraints=t.user_attrs["constraints"], held_out=_held(ho, names)))
+    chosen = held = chosen_trial = None
+    if front:
+        import numpy as np
+
+        k = choose(np.array([[t.user_attrs["objectives"][n] for n in names] for t in front]), names, p.prefer)
+        chosen_trial = front[k]
+        chosen = dict(trial=chosen_trial.number, params=dict(chosen_trial.params),
+                      objectives=_pick(chosen_trial.user_attrs["objectives"], names),
+                      all_objectives=chosen_trial.user_attrs["objectives"],
+                      rule=f"prefer {p.prefer}" if p.prefer else "knee (nearest the utopia point, objectives normalised over the front)")
+        held = pareto[k]["held_out"]
+    fig = pareto_figure(trials, front, chosen_trial, own, names)
+    del plotting
+    return {
+        "scenario": str(p.scenario_path), "law": law, "study": study_name(law), "storage": p.storage_url,
+        "scenario_hash": digest, "objectives": list(names), "sampler": p.config.sampler, "seed": p.config.seed,
+        "torque_limit": p.config.torque_limit.tolist(),
+        "starts": dict(count=p.config.starts, relative=p.config.relative, vertices=p.config.vertices, q0=p.config.q0.tolist(),
+                       dq0=p.config.dq0.tolist(), sampler="box vertices + scrambled Sobol; held-out: the next Sobol points"),
+        "space": {k: [d.low, d.high] + (["log"] if d.log else []) for k, d in p.spaces[law].items()},
+        "trials": len(trials), "feasible": sum(bool(t.user_attrs.get("feasible")) for t in trials),
+        "trials_this_run_per_s": p.config.trials / wall if wall > 0 else None,
+        "pareto": pareto, "chosen": chosen, "held_out": held,
+        "scenario_gains": dict(params=own.params, objectives=_pick(own.objectives, names), feasible=own.feasible,
+                               constraints=own.constraints, message=own.message, held_out=_held(own_held, names)),
+        "_figure": fig,
+    }
+
+
+def _pick(objectives: dict, names) -> dict:
+    return {k: objectives[k] for k in names}
+
+
+def _held(ev: Evaluation, names) -> dict:
+    return dict(objectives=_pick(ev.objectives, names), peak_torque=ev.objectives["peak_torque"],
+                chattering=ev.objectives["chattering"], settling_time=ev.objectives["settling_time"],
+                constraints=ev.constraints, feasible=ev.feasible, message=ev.message)
+
+
+def _clean(x):
+    """JSON-ready: tuples to lists, the UNKNOWN sentinel to null, private keys dropped."""
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items() if not str(k).startswith("_")}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    if isinstance(x, float) and (x >= UNKNOWN or x != x):
+        return None
+    return x
+
+
+def _remove_new(out: Path) -> None:
+    """Undo the folder this run created (and the empty study file it put there)."""
+    db = out / "study.db"
+    if db.exists():
+        db.unlink()
+    try:
+        out.rmdir()
+    except OSError:
+        pass

@@ -1,0 +1,145 @@
+"""The search space: which gains of each law are tuned, over which ranges.
+
+Only the law's own gains are tuned. The bounds b0, b1, b2 (eqs. 37-40) and m1, m2 (eq. 36)
+describe the plant: the stability proof (Theorem 2) holds only if they bound the true
+uncertainty and M^-1, so tuning them would buy speed or smoothness by breaking the
+assumptions the law rests on. They are refused.
+
+The default ranges lie inside the paper's admissible ranges (each law's validation gives the
+equation): exponents 0 < p < 1 (eq. 15), q > 1 (eq. 19), r > 1 (eq. 32); positive gains
+K0, K1, K2, k (eqs. 25, 32, 34) on a log scale over two and a half decades around Table 1's
+values; the boundary layer s0 of eq. (67) from 1e-3 to 2 on a log scale (Table 1's 5e-3 is near the
+bottom; a sampled loop needs s0 of the order of T·λ_max(M^-1)·u, docs/tuning.md).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+INF = math.inf
+
+
+class Dim(NamedTuple):
+    """One tuned gain: a float in [low, high], sampled on a log scale if ``log``."""
+
+    low: float
+    high: float
+    log: bool = False
+
+
+class Domain(NamedTuple):
+    """The paper's admissible range of a gain: low <(=) value <(=) high, and where it is stated."""
+
+    low: float
+    high: float
+    low_open: bool
+    high_open: bool
+    where: str
+
+    def text(self, name: str) -> str:
+        lo = "" if self.low == -INF else f"{self.low:g} {'<' if self.low_open else '<='} "
+        hi = "" if self.high == INF else f" {'<' if self.high_open else '<='} {self.high:g}"
+        return f"{lo}{name}{hi} ({self.where})"
+
+    def contains(self, value: float) -> bool:
+        above = value > self.low if self.low_open else value >= self.low
+        below = value < self.high if self.high_open else value <= self.high
+        return above and below
+
+
+def _positive(where):
+    return Domain(0.0, INF, True, True, where)
+
+
+def _above_one(where):
+    return Domain(1.0, INF, True, True, where)
+
+
+_FIXED_TIME = {
+    "p": (Domain(0.0, 1.0, True, True, "eq. 15"), Dim(0.1, 0.95)),
+    "q": (_above_one("eq. 19"), Dim(1.05, 3.0)),
+    "r": (_above_one("eq. 32"), Dim(1.05, 3.0)),
+    "k": (_positive("eq. 34"), Dim(0.05, 10.0, True)),
+    "K0": (_positive("eq. 32"), Dim(0.1, 30.0, True)),
+    "K1": (_positive("eq. 25"), Dim(0.1, 30.0, True)),
+    "K2": (_positive("eq. 25"), Dim(0.1, 30.0, True)),
+    "s0": (Domain(0.0, INF, False, True, "eq. 67"), Dim(1e-3, 2.0, True)),
+}
+#: per law: gain -> (the paper's admissible range, the default search range)
+SPACES: dict[str, dict[str, tuple[Domain, Dim]]] = {
+    "fcfsmc": {**_FIXED_TIME, "delta": (Domain(0.0, 1.0, True, False, "eq. 15"), Dim(0.01, 1.0, True))},
+    "fixed-tsmc": {**_FIXED_TIME, "delta1": (Domain(0.0, 1.0, True, False, "eq. 26"), Dim(0.01, 1.0, True))},
+    "sfsmc": {
+        "delta2": (Domain(0.0, math.exp(-1.0), True, True, "eq. 28"), Dim(0.01, 0.35)),
+        "beta": (_above_one("eq. 71"), Dim(1.05, 3.0)),
+        "v1": (_above_one("eq. 71"), Dim(1.05, 3.0)),
+        "v2": (Domain(0.0, 1.0, True, True, "eq. 71"), Dim(0.1, 0.95)),
+        **{name: (_positive("eq. 71"), Dim(0.1, 30.0, True)) for name in ("K1", "K2", "K3", "K4")},
+        "s0": (Domain(0.0, INF, False, True, "Remark 12"), Dim(1e-3, 2.0, True)),
+    },
+    "nftsmc": {
+        "Gamma1": (_above_one("eq. 72; also Gamma1 > Gamma2"), Dim(1.1, 4.0)),
+        "Gamma2": (Domain(1.0, 2.0, True, True, "eq. 72"), Dim(1.05, 1.95)),
+        "M1": (_positive("eq. 72"), Dim(0.1, 30.0, True)),
+        "M2": (_positive("eq. 72"), Dim(0.1, 30.0, True)),
+        "s0": (Domain(0.0, INF, False, True, "eq. 72"), Dim(1e-3, 2.0, True)),
+    },
+}
+PLANT_BOUNDS = {
+    "b0": "eqs. 37-40", "b1": "eqs. 37-40", "b2": "eqs. 37-40", "m1": "eq. 36", "m2": "eq. 36",
+}
+
+
+def tunable(law: str) -> dict[str, tuple[Domain, Dim]]:
+    if law not in SPACES:
+        raise ValueError(f"no tunable gains known for law {law!r}; tunable laws: {', '.join(SPACES)}")
+    return SPACES[law]
+
+
+def default_space(law: str) -> dict[str, Dim]:
+    return {name: dim for name, (_, dim) in tunable(law).items()}
+
+
+def parse_space(law: str, raw: dict, error=ValueError) -> dict[str, Dim]:
+    """Validate ``{gain: [low, high]}`` or ``[low, high, "log"]``; an empty mapping gives the
+    law's default space."""
+    gains = tunable(law)
+    if not raw:
+        return default_space(law)
+    space = {}
+    for name, value in raw.items():
+        where = f"[tune] space.{name}"
+        if name in PLANT_BOUNDS:
+            raise error(f"{where}: {name} is a bound of the plant ({PLANT_BOUNDS[name]}), not a gain of the law; "
+                        "the stability proof needs it to bound the true plant, so it is not tuned. "
+                        f"Tunable gains of {law}: {', '.join(gains)}")
+        if name not in gains:
+            raise error(f"{where}: unknown gain {name!r} for {law}; tunable gains: {', '.join(gains)}")
+        ok_shape = isinstance(value, list) and len(value) in (2, 3)
+        numbers = ok_shape and all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                                   for v in value[:2])
+        if not numbers or (len(value) == 3 and value[2] != "log"):
+            raise error(f'{where} must be [low, high] or [low, high, "log"], got {value!r}')
+        low, high, log = float(value[0]), float(value[1]), len(value) == 3
+        if not low < high:
+            raise error(f"{where} is {'empty' if low == high else 'inverted'}: low {low:g} must be < high {high:g}")
+        domain = gains[name][0]
+        if not (domain.contains(low) and domain.contains(high)):
+            raise error(f"{where} = [{low:g}, {high:g}] leaves the admissible range {domain.text(name)}")
+        if log and low <= 0:
+            raise error(f"{where}: a log range needs low > 0, got {low:g}")
+        space[name] = Dim(low, high, log)
+    return space
+
+
+def restrict(law: str, raw: dict, error=ValueError) -> dict[str, Dim]:
+    """The part of a user's space (written for another law) that ``law`` has; the law's default
+    space if the user gave none. Used to tune several laws on equal terms."""
+    if not raw:
+        return default_space(law)
+    shared = {k: v for k, v in raw.items() if k in tunable(law)}
+    if not shared:
+        raise error(f"[tune] space names no gain of {law} ({', '.join(tunable(law))}); "
+                    "leave space out to compare laws on their default spaces")
+    return parse_space(law, shared, error)
