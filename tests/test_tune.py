@@ -102,10 +102,10 @@ def test_best_toml_simulates_to_the_reported_objectives(tuned):
     run = {k: v for k, v in sc.simulation.items() if k not in ("q0", "dq0")}
     batch = simulate_batch(sc.plant, sc.controller, sc.reference, sc.disturbance, q0s=p.starts[0], dq0s=p.starts[1],
                            sensor=sc.sensor, **run)
-    got = aggregate(batch)
+    got = aggregate(batch, 1.8)  # settled by 90 % of the 2 s horizon
     for k, v in report["chosen"]["objectives"].items():
         assert got[k] == pytest.approx(v, rel=1e-12)
-    assert constraints(batch, np.array(LIMIT))["torque"] <= 0
+    assert constraints(batch, np.array(LIMIT), 1.8)["torque"] <= 0
     res = CliRunner().invoke(app, ["simulate", str(out / "best.toml"), "--out", str(out.parent / "sim")])
     assert res.exit_code == 0, res.output
 
@@ -230,3 +230,47 @@ def test_comparison_tunes_each_law_on_the_same_held_out_starts(tmp_path):
     assert report["laws"]["nftsmc"]["trials"] == 3 and set(report["laws"]["nftsmc"]["space"]) == {"Gamma1", "Gamma2", "M1", "M2", "s0"}
     table = (tmp_path / "out" / "compare_tuned.md").read_text()
     assert "| fcfsmc |" in table and "| nftsmc |" in table
+
+
+def test_trials_zero_rewrites_the_outputs_of_the_study(tuned):
+    path, out, _ = tuned
+    n = json.loads((out / "tune.json").read_text())["trials"]
+    res = cli(path, "--out", out, "--resume", "--trials", 0, "--prefer", "chattering")
+    assert res.exit_code == 0, res.output
+    report = json.loads((out / "tune.json").read_text())
+    assert report["trials"] == n and report["chosen"]["rule"] == "prefer chattering"
+    assert report["chosen"]["objectives"]["chattering"] == min(p["objectives"]["chattering"] for p in report["pareto"])
+    assert report["chosen"]["s0_rule"] > 0
+
+
+def test_boundary_layer_rule_is_t_lambda_u(tmp_path):
+    from fxsmc.tune.rule import boundary_layer_rule, switching_gain_on_reference
+
+    p = plan(write(tmp_path / "sc.toml", scenario()), tmp_path / "out")
+    pr = p.problems["fcfsmc"]
+    c = pr.controller({})
+    u = switching_gain_on_reference(c, pr.reference, 2.0)
+    # eq. (34) by hand at t = 0: q_d(0) = [pi/4 sin 0.1, 0], tau = G0 + M0 ddq_d there, gamma = 0.8/3.4
+    assert (1.0 + 18.0) / (1 - 0.8 / 3.4) < u < (1.0 + 18.0 + 5.0 * 1.2 + 0.8 / 3.4 * 30.0) / (1 - 0.8 / 3.4)
+    lam = pr.plant.inverse_mass_eigenvalue_range()[1]
+    assert boundary_layer_rule(c, pr.plant, pr.reference, 5e-3, 2.0) == pytest.approx(5e-3 * lam * u, rel=1e-12)
+
+
+def test_a_run_that_enters_the_band_at_the_end_has_not_settled():
+    from types import SimpleNamespace
+
+    from fxsmc.tune.objectives import deadline
+
+    def batch(t_settle):
+        st = np.array([[0.5, t_settle]])
+        return SimpleNamespace(settling_time=st, settled=np.isfinite(st).all(axis=1) & True, status=np.array(["ok"]),
+                               chattering=np.ones((1, 2)), total_variation=np.ones(1), peak_torque=np.ones(1),
+                               energy_integral=np.ones(1), mae=np.ones(1), torque_min=-np.ones((1, 2)),
+                               torque_max=np.ones((1, 2)), saturated_fraction=np.zeros((1, 2)))
+
+    by = deadline(0.0, 10.0)
+    assert by == pytest.approx(9.0)
+    assert constraints(batch(8.9), np.array([5.0, 5.0]), by)["unsettled"] == 0.0
+    assert aggregate(batch(8.9), by)["settling_time"] == 8.9
+    assert constraints(batch(10.0), np.array([5.0, 5.0]), by)["unsettled"] == 1.0
+    assert aggregate(batch(10.0), by)["settling_time"] == 1e12

@@ -19,6 +19,7 @@ from .config import TuneConfig, TuneError, parse_tune
 from .objectives import UNKNOWN, WORST
 from .outputs import best_toml, comparison_table, pareto_figure, write_toml
 from .problem import Evaluation, Problem, law_parameters
+from .rule import boundary_layer_rule
 from .space import SPACES, restrict
 from .starts import sample_starts
 
@@ -70,8 +71,8 @@ def plan(path: Path, out: Path, *, storage: str | None = None, prefer: str | Non
     n = sc.plant.n
     config = parse_tune(tune_raw, law if law in SPACES else laws[0], n, run.get("torque_limit"))
     if trials is not None:
-        if trials < 1:
-            raise TuneError(f"--trials must be >= 1, got {trials}")
+        if trials < 0:
+            raise TuneError(f"--trials must be >= 0, got {trials}")
         config = TuneConfig(**{**config.__dict__, "trials": trials})
     if prefer is not None and prefer not in config.objectives:
         raise TuneError(f"--prefer {prefer!r} is not an objective of this study; objectives: {', '.join(config.objectives)}")
@@ -102,6 +103,8 @@ def tune(path, out, *, storage=None, resume=False, prefer=None, controllers=None
     """
     out = Path(out)
     p = plan(path, out, storage=storage, prefer=prefer, controllers=controllers, trials=trials)
+    if p.config.trials == 0 and not resume:
+        raise TuneError("--trials 0 rewrites the outputs of an existing study: pass --resume")
     if out.exists() and not out.is_dir():
         raise TuneError(f"--out {out} exists and is not a folder")
     created = not out.exists()
@@ -111,7 +114,8 @@ def tune(path, out, *, storage=None, resume=False, prefer=None, controllers=None
         db = st.open_storage(p.storage_url)
         digests = {law: st.scenario_hash(p.data, law, p.config.fingerprint()) for law in p.laws}
         for law in p.laws:  # every check before the first study is created
-            st.check_study(db, study_name(law), digests[law], resume, p.storage_url)
+            if not st.check_study(db, study_name(law), digests[law], resume, p.storage_url) and p.config.trials == 0:
+                raise TuneError(f"--trials 0: no study {study_name(law)!r} in {p.storage_url} to rewrite the outputs of")
     except TuneError:
         if created and storage is None:
             _remove_new(out)
@@ -122,8 +126,10 @@ def tune(path, out, *, storage=None, resume=False, prefer=None, controllers=None
                               p.config.seed)
         t0 = time.perf_counter()
         first = len(st.completed(study))
-        st.optimize(study, p.problems[law], p.spaces[law], p.starts, p.config.trials,
-                    None if progress is None else (lambda done, size, law=law: progress(law, done - first, p.config.trials, size)))
+        if p.config.trials:
+            st.optimize(study, p.problems[law], p.spaces[law], p.starts, p.config.trials,
+                        None if progress is None else
+                        (lambda done, size, law=law: progress(law, done - first, p.config.trials, size)))
         results[law] = summarise(p, law, study, time.perf_counter() - t0, digests[law])
     report = dict(results[p.laws[0]])
     report["wall_time_s"] = time.perf_counter() - start
@@ -162,7 +168,8 @@ def summarise(p: Plan, law: str, study, wall: float, digest: str) -> dict:
     for t in front:
         ho = problem.evaluate(dict(t.params), p.held_out)
         pareto.append(dict(trial=t.number, params=dict(t.params), objectives=_pick(t.user_attrs["objectives"], names),
-                           constraints=t.user_attrs["constraints"], held_out=_held(ho, names)))
+                           constraints=t.user_attrs["constraints"], held_out=_held(ho, names),
+                           s0_rule=_s0_rule(problem, dict(t.params))))
     chosen = held = chosen_trial = None
     if front:
         import numpy as np
@@ -174,6 +181,7 @@ def summarise(p: Plan, law: str, study, wall: float, digest: str) -> dict:
                       all_objectives=chosen_trial.user_attrs["objectives"],
                       rule=f"prefer {p.prefer}" if p.prefer else "knee (nearest the utopia point, objectives normalised over the front)")
         held = pareto[k]["held_out"]
+        chosen["s0_rule"] = pareto[k]["s0_rule"]
     fig = pareto_figure(trials, front, chosen_trial, own, names)
     del plotting
     return {
@@ -184,12 +192,21 @@ def summarise(p: Plan, law: str, study, wall: float, digest: str) -> dict:
                        dq0=p.config.dq0.tolist(), sampler="box vertices + scrambled Sobol; held-out: the next Sobol points"),
         "space": {k: [d.low, d.high] + (["log"] if d.log else []) for k, d in p.spaces[law].items()},
         "trials": len(trials), "feasible": sum(bool(t.user_attrs.get("feasible")) for t in trials),
-        "trials_this_run_per_s": p.config.trials / wall if wall > 0 else None,
+        "trials_this_run_per_s": p.config.trials / wall if p.config.trials and wall > 0 else None,
         "pareto": pareto, "chosen": chosen, "held_out": held,
         "scenario_gains": dict(params=own.params, objectives=_pick(own.objectives, names), feasible=own.feasible,
                                constraints=own.constraints, message=own.message, held_out=_held(own_held, names)),
         "_figure": fig,
     }
+
+
+def _s0_rule(problem: Problem, params: dict) -> float | None:
+    """s0* = T λ_max(M^-1) ū of :mod:`fxsmc.tune.rule` for these gains (laws with u of eq. 34)."""
+    if problem.law not in ("fcfsmc", "fixed-tsmc"):
+        return None
+    run = problem.settings()
+    period = run["control_period"] or run["dt"]
+    return boundary_layer_rule(problem.controller(params), problem.plant, problem.reference, period, run["t_final"])
 
 
 def _pick(objectives: dict, names) -> dict:

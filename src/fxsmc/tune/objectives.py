@@ -18,6 +18,10 @@ Worst case for the two that a user states as a guarantee ("converges within", "n
 mean for the rest, which are costs. The aggregates use only the runs that settled; where none
 did, the objective is :data:`UNKNOWN` (the trial is infeasible anyway, see :func:`constraints`).
 
+A run has settled when it ended "ok" and every joint stayed within the settling threshold over
+at least the last :data:`HOLD` of the horizon: a joint that enters the band in the last samples
+has not shown that it stays there.
+
 A trial is feasible when all three constraints are <= 0 (Optuna's convention):
 
 - ``torque``: max over runs and joints of |τ_i| / limit_i - 1 (the user-defined range);
@@ -32,6 +36,8 @@ import numpy as np
 OBJECTIVES = ("settling_time", "chattering", "total_variation", "peak_torque", "energy", "mae")
 CONSTRAINTS = ("torque", "saturated", "unsettled")
 WORST = ("settling_time", "peak_torque")
+#: the fraction of the horizon a settled run must have spent in the band at the end
+HOLD = 0.1
 #: the value of an objective that no settled run measured (large and finite: samplers need numbers)
 UNKNOWN = 1e12
 
@@ -49,13 +55,25 @@ def per_run(batch) -> dict[str, np.ndarray]:
         }
 
 
-def aggregate(batch, names=OBJECTIVES) -> dict[str, float]:
+def deadline(t0: float, t_final: float) -> float:
+    """The time by which a run must have settled: t_final - HOLD (t_final - t0)."""
+    return t_final - HOLD * (t_final - t0)
+
+
+def settled(batch, by: float) -> np.ndarray:
+    """Runs that ended "ok" with every joint settled by the time ``by``."""
+    with np.errstate(invalid="ignore"):
+        late = np.max(batch.settling_time, axis=1) > by
+    return batch.settled & ~late
+
+
+def aggregate(batch, by: float, names=OBJECTIVES) -> dict[str, float]:
     """The objectives over the runs that settled (worst or mean, see the module's table)."""
     runs = per_run(batch)
-    settled = batch.settled
+    ok = settled(batch, by)
     out = {}
     for name in names:
-        values = runs[name][settled]
+        values = runs[name][ok]
         values = values[np.isfinite(values)]
         if values.size == 0:
             out[name] = UNKNOWN
@@ -64,7 +82,7 @@ def aggregate(batch, names=OBJECTIVES) -> dict[str, float]:
     return out
 
 
-def constraints(batch, torque_limit: np.ndarray) -> dict[str, float]:
+def constraints(batch, torque_limit: np.ndarray, by: float) -> dict[str, float]:
     """The three constraint values (feasible where all are <= 0)."""
     peak = np.maximum(np.abs(batch.torque_min), np.abs(batch.torque_max))  # (runs, n)
     with np.errstate(invalid="ignore"):
@@ -73,7 +91,7 @@ def constraints(batch, torque_limit: np.ndarray) -> dict[str, float]:
     return {
         "torque": float(ratio.max() - 1.0),
         "saturated": float(saturated.max()),
-        "unsettled": float(1.0 - batch.settled.mean()),
+        "unsettled": float(1.0 - settled(batch, by).mean()),
     }
 
 

@@ -4,12 +4,13 @@ evaluation of one set of gains on them (one :func:`~fxsmc.simulate_batch`)."""
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..controllers import CONTROLLERS, Controller
-from ..simulation import simulate_batch
+from ..simulation import simulate, simulate_batch
 from . import objectives as obj
 
 
@@ -68,6 +69,11 @@ class Problem:
         for a combination outside the paper's ranges."""
         return CONTROLLERS[self.law](model=self.model, **{**self.fixed, **params})
 
+    def settings(self) -> dict:
+        """``run`` completed with simulate's defaults."""
+        defaults = {k: v.default for k, v in inspect.signature(simulate).parameters.items()}
+        return {**defaults, **self.run}
+
     def own_params(self, names) -> dict:
         """The scenario's own values of the tuned gains (the hand-picked point)."""
         c = CONTROLLERS[self.law](model=self.model, **self.fixed)
@@ -84,8 +90,10 @@ class Problem:
         q0s, dq0s = starts
         batch = simulate_batch(self.plant, controller, self.reference, self.disturbance, q0s=q0s, dq0s=dq0s,
                                sensor=self.sensor, threads=self.threads, **self.run)
-        values = obj.aggregate(batch)  # all of them: the held-out tables show every one
-        cons = obj.constraints(batch, self.torque_limit)
+        run = self.settings()
+        by = obj.deadline(run["t0"], run["t_final"])
+        values = obj.aggregate(batch, by)  # all of them: the held-out tables show every one
+        cons = obj.constraints(batch, self.torque_limit, by)
         bad = [str(m) for s, m in zip(batch.status, batch.message) if s != "ok"]
         message = f"{len(bad)} of {batch.runs} runs stopped: {bad[0]}" if bad else ""
         return Evaluation(dict(params), values, cons, message)
