@@ -42,7 +42,7 @@ def batch_against_sequential(p, repeat: int = 3) -> tuple[float, float, bool]:
     seq = min(_time(sequential) for _ in range(repeat))
     runs = sequential()
     ev = problem.evaluate(params, p.starts)
-    worst = max(max(r.metrics.settling_time) for r in runs)
+    worst = max(max(np.inf if v is None else v for v in r.metrics.settling_time) for r in runs)
     agree = bool(np.isclose(worst, ev.objectives["settling_time"], rtol=0, atol=1e-12))
     return batch, seq, agree
 

@@ -227,7 +227,8 @@ def test_comparison_tunes_each_law_on_the_same_held_out_starts(tmp_path):
     assert res.exit_code in (0, 1), res.output
     report = json.loads((tmp_path / "out" / "tune.json").read_text())
     assert [r["law"] for r in report["comparison"]] == ["fcfsmc", "nftsmc"]
-    assert report["laws"]["nftsmc"]["trials"] == 3 and set(report["laws"]["nftsmc"]["space"]) == {"Gamma1", "Gamma2", "M1", "M2", "s0"}
+    nftsmc = report["laws"]["nftsmc"]
+    assert nftsmc["trials"] == 3 and set(nftsmc["space"]) == {"Gamma1", "Gamma2", "M1", "M2", "s0"}
     table = (tmp_path / "out" / "compare_tuned.md").read_text()
     assert "| fcfsmc |" in table and "| nftsmc |" in table
 

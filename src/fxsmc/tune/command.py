@@ -11,6 +11,9 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
+from .. import plotting
 from .._io import output_set, save_figure, write_json, write_text
 from ..scenario import ScenarioError, build
 from . import study as st
@@ -92,6 +95,9 @@ def plan(path: Path, out: Path, *, storage: str | None = None, prefer: str | Non
     return Plan(data, Path(path), config, laws, problems, spaces, starts, held_out, url, prefer)
 
 
+KNEE = "knee (nearest the utopia point, objectives normalised over the front)"
+
+
 def study_name(law: str) -> str:
     return f"fxsmc-tune-{law}"
 
@@ -136,19 +142,22 @@ def tune(path, out, *, storage=None, resume=False, prefer=None, controllers=None
     if len(p.laws) > 1:
         report["laws"] = results
         report["comparison"] = [dict(law=law, trials=r["trials"], feasible=r["feasible"], chosen=r["chosen"],
-                                     held_out=r["held_out"]) for law, r in results.items()]
+                                     held_out=r["held_out"], best=r["best"]) for law, r in results.items()]
     with output_set(out) as tmp:
         write_json(tmp / "tune.json", _clean(report))
         for i, law in enumerate(p.laws):
             suffix = "" if i == 0 else f"_{law}"
             r = results[law]
-            save_figure(r.pop("_figure"), tmp / f"pareto{suffix}.png")
+            fig = r.pop("_figure")
+            save_figure(fig, tmp / f"pareto{suffix}.png")
+            plotting.close(fig)
             if r["chosen"] is not None:
                 write_toml(tmp / f"best{suffix}.toml", best_toml(p.data, law, r["chosen"]["params"]))
         if len(p.laws) > 1:
+            counts = ", ".join(f"{r['law']} {r['trials']} ({r['feasible']})" for r in report["comparison"])
             text = (f"# Tuned laws on the same {p.config.starts} held-out starts\n\n"
-                    f"{p.config.trials} trials per law; objectives {', '.join(p.config.objectives)} "
-                    f"(worst start for {', '.join(WORST)}, mean for the rest).\n\n")
+                    f"Trials (feasible): {counts}; objectives {', '.join(p.config.objectives)} "
+                    f"(worst start for {', '.join(WORST)}, mean for the rest); values on the held-out starts.\n\n")
             write_text(tmp / "compare_tuned.md", text + comparison_table(report["comparison"], p.config.objectives))
     report.pop("_figure", None)
     return report
@@ -156,8 +165,6 @@ def tune(path, out, *, storage=None, resume=False, prefer=None, controllers=None
 
 def summarise(p: Plan, law: str, study, wall: float, digest: str) -> dict:
     """Front, chosen point, held-out checks and the figure of one law's study."""
-    from .. import plotting
-
     names = p.config.objectives
     problem = p.problems[law]
     trials = st.completed(study)
@@ -172,18 +179,16 @@ def summarise(p: Plan, law: str, study, wall: float, digest: str) -> dict:
                            s0_rule=_s0_rule(problem, dict(t.params))))
     chosen = held = chosen_trial = None
     if front:
-        import numpy as np
-
         k = choose(np.array([[t.user_attrs["objectives"][n] for n in names] for t in front]), names, p.prefer)
         chosen_trial = front[k]
         chosen = dict(trial=chosen_trial.number, params=dict(chosen_trial.params),
                       objectives=_pick(chosen_trial.user_attrs["objectives"], names),
                       all_objectives=chosen_trial.user_attrs["objectives"],
-                      rule=f"prefer {p.prefer}" if p.prefer else "knee (nearest the utopia point, objectives normalised over the front)")
+                      rule=f"prefer {p.prefer}" if p.prefer else KNEE)
         held = pareto[k]["held_out"]
         chosen["s0_rule"] = pareto[k]["s0_rule"]
+    best = {name: min(pareto, key=lambda q, name=name: q["objectives"][name]) for name in names} if pareto else {}
     fig = pareto_figure(trials, front, chosen_trial, own, names)
-    del plotting
     return {
         "scenario": str(p.scenario_path), "law": law, "study": study_name(law), "storage": p.storage_url,
         "scenario_hash": digest, "objectives": list(names), "sampler": p.config.sampler, "seed": p.config.seed,
@@ -193,7 +198,7 @@ def summarise(p: Plan, law: str, study, wall: float, digest: str) -> dict:
         "space": {k: [d.low, d.high] + (["log"] if d.log else []) for k, d in p.spaces[law].items()},
         "trials": len(trials), "feasible": sum(bool(t.user_attrs.get("feasible")) for t in trials),
         "trials_this_run_per_s": p.config.trials / wall if p.config.trials and wall > 0 else None,
-        "pareto": pareto, "chosen": chosen, "held_out": held,
+        "pareto": pareto, "chosen": chosen, "held_out": held, "best": best,
         "scenario_gains": dict(params=own.params, objectives=_pick(own.objectives, names), feasible=own.feasible,
                                constraints=own.constraints, message=own.message, held_out=_held(own_held, names)),
         "_figure": fig,

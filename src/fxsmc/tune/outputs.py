@@ -83,19 +83,25 @@ def pareto_figure(trials, front, chosen, own, names):
 
 
 def comparison_table(rows: list[dict], names) -> str:
-    """Markdown: each tuned law on the same held-out starts."""
-    head = ["law", "feasible on held-out", *names, "peak |τ| (N m)", "chosen gains"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for r in rows:
-        ho = r.get("held_out")
-        if ho is None:
-            lines.append(f"| {r['law']} | no feasible trial | " + " | ".join("" for _ in names) + " | | |")
-            continue
-        gains = ", ".join(f"{k}={v:.4g}" for k, v in sorted(r["chosen"]["params"].items()))
-        vals = [_fmt(ho["objectives"][k]) for k in names]
-        peak = _fmt(ho["peak_torque"])
-        lines.append(f"| {r['law']} | {'yes' if ho['feasible'] else 'no'} | " + " | ".join(vals) + f" | {peak} | {gains} |")
-    return "\n".join(lines) + "\n"
+    """Markdown: each tuned law on the same held-out starts, at its knee and at its front's best
+    point in each objective (a knee depends on the front's shape; the ends do not)."""
+    out = []
+    picks = [("the chosen point (knee)", lambda r: r.get("chosen") and dict(r["chosen"], held_out=r["held_out"]))]
+    picks += [(f"the front's best point in {k}", lambda r, k=k: (r.get("best") or {}).get(k)) for k in names]
+    for title, pick in picks:
+        head = ["law", "feasible on held-out", *names, "peak \\|τ\\| (N m)", "gains"]
+        out += [f"### {title}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for r in rows:
+            point = pick(r)
+            if not point:
+                out.append(f"| {r['law']} | no feasible trial |" + " |" * (len(head) - 2))
+                continue
+            ho = point["held_out"]
+            gains = ", ".join(f"{k}={v:.4g}" for k, v in sorted(point["params"].items()))
+            vals = " | ".join(_fmt(ho["objectives"][k]) for k in names)
+            out.append(f"| {r['law']} | {'yes' if ho['feasible'] else 'no'} | {vals} | {_fmt(ho['peak_torque'])} | {gains} |")
+        out.append("")
+    return "\n".join(out)
 
 
 def _fmt(v) -> str:
