@@ -134,13 +134,13 @@ def export_c_command(
 
 @app.command("tune")
 def tune_command(
-    scenario: Path = typer.Argument(..., help="scenario TOML file with a [tune] table"),
+    scenario: Path = typer.Argument(..., help="scenario TOML file with a \\[tune] table"),
     out: Path = typer.Option(..., "--out", help="output folder: tune.json, pareto.png, best.toml (and study.db)"),
     storage: str = typer.Option(None, "--storage", help="Optuna RDB storage URL (default sqlite:///OUT/study.db)"),
     resume: bool = typer.Option(False, "--resume", help="continue the study in the storage (same scenario only)"),
     prefer: str = typer.Option(None, "--prefer", help="choose the front's best point in this objective, not the knee"),
     controllers: str = typer.Option(None, "--controllers", help="comma list: one study per law, same budget, compared"),
-    trials: int = typer.Option(None, "--trials", help="trials to run now (default: [tune] trials)"),
+    trials: int = typer.Option(None, "--trials", help="trials to run now (default: \\[tune] trials; 0 with --resume: rewrite the outputs)"),
 ) -> None:
     """Tune the law's gains for a torque range over a set of starts (Optuna); see docs/tuning.md."""
     from .tune import TuneError, tune
