@@ -312,6 +312,7 @@ def verify(
 
 
 @app.command("tune")
+@guarded
 def tune_command(
     scenario: Path = typer.Argument(..., help="scenario TOML file with a \\[tune] table"),
     out: Path = typer.Option(..., "--out", help="output folder: tune.json, pareto.png, best.toml (and study.db)"),
@@ -339,15 +340,13 @@ def tune_command(
             report = tune(scenario, out, storage=storage, resume=resume, prefer=prefer, controllers=laws,
                           trials=trials, progress=update)
     except (TuneError, ValueError, OSError) as exc:
-        console.print(f"error: {exc}", markup=False)
-        raise typer.Exit(2) from None
+        raise fail(str(exc)) from None
     if report["chosen"] is None:
-        console.print(f"no feasible trial in {report['trials']} (see tune.json); wrote {out}", markup=False)
-        raise typer.Exit(1)
+        raise fail(f"no feasible trial in {report['trials']} (see tune.json); wrote {out}", 1)
     ho = report["held_out"]
-    console.print(f"{report['trials']} trials, {report['feasible']} feasible, Pareto front {len(report['pareto'])}; "
+    say(f"{report['trials']} trials, {report['feasible']} feasible, Pareto front {len(report['pareto'])}; "
                   f"chosen {report['chosen']['params']}: {report['chosen']['objectives']}; held-out feasible "
-                  f"{ho['feasible']}; wrote {out}", markup=False)
+                  f"{ho['feasible']}; wrote {out}")
 
 
 def main() -> None:  # pragma: no cover

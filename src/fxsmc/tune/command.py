@@ -143,7 +143,7 @@ def tune(path, out, *, storage=None, resume=False, prefer=None, controllers=None
         report["laws"] = results
         report["comparison"] = [dict(law=law, trials=r["trials"], feasible=r["feasible"], chosen=r["chosen"],
                                      held_out=r["held_out"], best=r["best"]) for law, r in results.items()]
-    with output_set(out) as tmp:
+    with output_set(out, keep_others=True) as tmp:  # the study's database (study.db) stays beside the set
         write_json(tmp / "tune.json", _clean(report))
         for i, law in enumerate(p.laws):
             suffix = "" if i == 0 else f"_{law}"
