@@ -130,15 +130,20 @@ def _rnea(par, dq, v_scale, ddq, a_scale, g_scale, tau, work):
         tau[i] += par[b + J_ARMATURE] * a_scale * ddq[i]
         parent = int(par[b + J_PARENT])
         if parent >= 0:
-            pw = parent * WORK_STRIDE
-            f0, f1, f2, n0, n1, n2 = _force_to_parent(work, w, work[w + W_F], work[w + W_F + 1], work[w + W_F + 2],
-                                                      work[w + W_F + 3], work[w + W_F + 4], work[w + W_F + 5])
-            work[pw + W_F] += f0
-            work[pw + W_F + 1] += f1
-            work[pw + W_F + 2] += f2
-            work[pw + W_F + 3] += n0
-            work[pw + W_F + 4] += n1
-            work[pw + W_F + 5] += n2
+            _add_force_to_parent(work, w, w + W_F, parent * WORK_STRIDE + W_F)
+
+@inline_kernel
+def _add_force_to_parent(work, w, src, dst):
+    """work[dst:dst+6] += the spatial force work[src:src+6] of joint frame w, moved to its parent."""
+    f0, f1, f2, n0, n1, n2 = _force_to_parent(work, w, work[src], work[src + 1], work[src + 2], work[src + 3],
+                                              work[src + 4], work[src + 5])
+    work[dst] += f0
+    work[dst + 1] += f1
+    work[dst + 2] += f2
+    work[dst + 3] += n0
+    work[dst + 4] += n1
+    work[dst + 5] += n2
+
 
 @kernel
 def _crba(par, M, work):
@@ -294,14 +299,7 @@ def robot_forward(par, q, dq, f, ddq, work):
                     acc += work[ia + 6 * r + k] * work[w + W_C + k]
                 work[w + W_A + r] = acc  # p^a, kept in the acceleration slot until pass 3
             pw = parent * WORK_STRIDE
-            f0, f1, f2, n0, n1, n2 = _force_to_parent(work, w, work[w + W_A], work[w + W_A + 1], work[w + W_A + 2],
-                                                      work[w + W_A + 3], work[w + W_A + 4], work[w + W_A + 5])
-            work[pw + W_F] += f0
-            work[pw + W_F + 1] += f1
-            work[pw + W_F + 2] += f2
-            work[pw + W_F + 3] += n0
-            work[pw + W_F + 4] += n1
-            work[pw + W_F + 5] += n2
+            _add_force_to_parent(work, w, w + W_A, pw + W_F)
             _add_articulated_to_parent(work, w, pw + W_IA)
     # pass 3: accelerations, root to leaves
     gx, gy, gz = -par[H_GRAVITY], -par[H_GRAVITY + 1], -par[H_GRAVITY + 2]

@@ -72,15 +72,20 @@ class BatchResult:
         return (self.status == "ok") & np.all(np.isfinite(self.settling_time), axis=1)
 
 
+@jit(inline="always")  # with reference counting: it returns views into the batch's arrays
+def _system_of_run(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, r):
+    """Run r's closed loop: its own plant parameters, law state and disturbance, the rest shared."""
+    return System(PlantData(plant.kind, plant_pars[r], plant.terms), model, LawData(law.par, law.gains, states[r], law.fn),
+                  reference, SignalData(dist_kind, dist_pars[r]), tau_max)
+
+
 @jit(parallel=True, nogil=True)
 def _run_fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept,
                      kept, x0, accs, records, codes, done, model_work, plant_work):
     runs, n = x0.shape[0], x0.shape[2]
     n_samples = int(math.floor((cfg.t_final - cfg.t0) / cfg.dt + 1e-9)) + 1
     for r in prange(runs):
-        system = System(PlantData(plant.kind, plant_pars[r], plant.terms), model,
-                        LawData(law.par, law.gains, states[r], law.fn), reference,
-                        SignalData(dist_kind, dist_pars[r]), tau_max)
+        system = _system_of_run(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, r)
         ws = new_workspace(n, model_work, plant_work)
         x = x0[r].copy()
         if kept[r] >= 0:
@@ -97,9 +102,7 @@ def _run_dopri5_batch(plant, model, law, states, plant_pars, reference, dist_kin
     """Adaptive DOPRI5 per run: each run has its own step control (``counters`` (runs, 4))."""
     runs, n = x0.shape[0], x0.shape[2]
     for r in prange(runs):
-        system = System(PlantData(plant.kind, plant_pars[r], plant.terms), model,
-                        LawData(law.par, law.gains, states[r], law.fn), reference,
-                        SignalData(dist_kind, dist_pars[r]), tau_max)
+        system = _system_of_run(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, r)
         ws = new_workspace(n, model_work, plant_work)
         x = x0[r].copy()
         K = np.zeros((7, 2, n))
