@@ -364,7 +364,7 @@ def _check_mujoco(plant, sim: dict, sensor) -> None:
         raise ScenarioError(f"[simulation] engine 'mujoco' integrates with RK4 at dt and has no sensor model; remove "
                             f"{', '.join([*ignored, *(['[sensor]'] if sensor is not None else [])])}")
     try:
-        import mujoco  # noqa: F401
+        import mujoco  # noqa: F401  (only whether the extra is installed)
     except ImportError:
         raise ScenarioError("[simulation] engine 'mujoco' needs the mujoco extra: pip install 'fxsmc[mujoco]'") from None
 

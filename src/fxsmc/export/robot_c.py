@@ -51,10 +51,10 @@ def tables(arm, name: str, target: Target, real: str = "real") -> str:
         f"static const int {name}_revolute[N] = {{{', '.join(map(str, revolute))}}};  /* 0: prismatic */",
         f"static const {real} {name}_g_base[3] = {target.array(gravity)};",
         f"static const {real} {name}_axis[N][3] = {_rows(target, par, 'axis', n)};",
-        f"/* placement at q = 0: rotation (row-major, joint to parent frame) and translation */",
+        "/* placement at q = 0: rotation (row-major, joint to parent frame) and translation */",
         f"static const {real} {name}_rot[N][9] = {_rows(target, par, 'rotation', n)};",
         f"static const {real} {name}_trans[N][3] = {_rows(target, par, 'translation', n)};",
-        f"/* body of each joint: mass, centre of mass, rotational inertia about it (row-major) */",
+        "/* body of each joint: mass, centre of mass, rotational inertia about it (row-major) */",
         f"static const {real} {name}_mass[N] = {target.array([block_view(par, 'mass', j)[0] for j in range(n)])};",
         f"static const {real} {name}_com[N][3] = {_rows(target, par, 'com', n)};",
         f"static const {real} {name}_inertia[N][9] = {_rows(target, par, 'inertia', n)};",
@@ -62,7 +62,7 @@ def tables(arm, name: str, target: Target, real: str = "real") -> str:
     ]
     if has_friction(arm):
         lines += [
-            f"/* joint friction fv dq + fc tanh(dq / eps) */",
+            "/* joint friction fv dq + fc tanh(dq / eps) */",
             f"static const {real} {name}_fv[N] = {target.array([block_view(par, 'friction_viscous', j)[0] for j in range(n)])};",
             f"static const {real} {name}_fc[N] = {target.array([block_view(par, 'friction_coulomb', j)[0] for j in range(n)])};",
             f"static const {real} {name}_eps = {target.lit(block_view(par, 'friction_smoothing')[0])};",
