@@ -130,3 +130,18 @@ def test_no_import_circle():
     for m in sorted(graph):
         if state.get(m) is None:
             visit(m, [m])
+
+
+def test_blocks_give_offsets_views_and_refuse_duplicates():
+    from fxsmc._layout import Block, Blocks
+    from fxsmc.plants.robot_model import HEADER_SIZE, JOINT, JOINT_STRIDE
+
+    rec = Blocks(Block("n", 1), Block("axis", 3), Block("rotation", 9))
+    assert rec.offsets == {"n": 0, "axis": 1, "rotation": 4} and rec.size == 13
+    assert rec.index.rotation == 4
+    arr = np.arange(30.0)
+    assert rec.view(arr, "axis", base=13).tolist() == [14.0, 15.0, 16.0]
+    with pytest.raises(LayoutError, match="duplicate"):
+        Blocks(Block("a", 1), Block("a", 2))
+    # the robot's per-joint record is declared this way: its stride is the sum of its blocks
+    assert JOINT_STRIDE == sum(b.size for b in JOINT) and HEADER_SIZE == 5

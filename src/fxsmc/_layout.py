@@ -11,13 +11,15 @@ array([0.5 , 1.5 , 0.01])
 
 Kernels read ``par[I.p]``: Numba freezes a global NamedTuple of ints into constants, so this costs
 what a literal index costs. :class:`Rows` declares the rows of a 2-D array (one row per
-per-joint quantity, n columns) the same way.
+per-joint quantity, n columns) the same way, and :class:`Blocks` a record of named runs of
+several values each (a robot's per-joint record: axis 3, rotation 9, ...), with their offsets.
 """
 
 from __future__ import annotations
 
 from collections import namedtuple
 from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -83,3 +85,43 @@ class Rows(Layout):
 
     def __repr__(self) -> str:
         return f"Rows{self.names}"
+
+
+@dataclass(frozen=True)
+class Block:
+    """A named run of ``size`` float64 values, with what it holds."""
+
+    name: str
+    size: int
+    doc: str = ""
+
+
+class Blocks:
+    """A record of named blocks, in declaration order: ``offsets[name]`` and ``size`` come from the
+    declaration, and ``index`` holds the offsets as a NamedTuple (constants for the kernels)."""
+
+    def __init__(self, *blocks: Block):
+        names = [b.name for b in blocks]
+        if len(set(names)) != len(names):
+            raise LayoutError(f"duplicate names in blocks {names}")
+        self.blocks = tuple(blocks)
+        self.offsets, at = {}, 0
+        for b in blocks:
+            self.offsets[b.name] = at
+            at += b.size
+        self.size = at
+        self.index = namedtuple("Offsets", names)(*self.offsets.values())
+
+    def __iter__(self):
+        return iter(self.blocks)
+
+    def __add__(self, other) -> tuple[Block, ...]:
+        return self.blocks + tuple(other)
+
+    def view(self, array: np.ndarray, name: str, base: int = 0) -> np.ndarray:
+        """The values of block ``name`` in the record that starts at ``array[base]``."""
+        o = base + self.offsets[name]
+        return array[o : o + next(b.size for b in self.blocks if b.name == name)]
+
+    def __repr__(self) -> str:
+        return f"Blocks{tuple(b.name for b in self.blocks)}"

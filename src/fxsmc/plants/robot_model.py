@@ -12,32 +12,22 @@ q = 0 (x_parent = R x_joint + p), the body inertia of joint i is expressed in it
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from .._layout import Block, Blocks
 from .._validation import ParameterError
 
 REVOLUTE, PRISMATIC = 0.0, 1.0
 
 
-@dataclass(frozen=True)
-class Block:
-    """A named run of ``size`` float64 values."""
-
-    name: str
-    size: int
-    doc: str
-
-
 #: header of ``par``, before the joint records
-HEADER = (
+HEADER = Blocks(
     Block("n", 1, "number of joints"),
     Block("gravity", 3, "gravity vector in the base frame (m/s^2)"),
     Block("friction_smoothing", 1, "width eps (rad/s or m/s) of the Coulomb term fc tanh(q̇/eps)"),
 )
 #: one record per joint
-JOINT = (
+JOINT = Blocks(
     Block("parent", 1, "index of the parent joint, -1 for the base"),
     Block("type", 1, "REVOLUTE (0) or PRISMATIC (1)"),
     Block("axis", 3, "unit joint axis in the joint frame"),
@@ -52,17 +42,8 @@ JOINT = (
 )
 
 
-def layout_offsets(blocks) -> tuple[dict[str, int], int]:
-    """The offset of every block, in declaration order, and their total size."""
-    offsets, at = {}, 0
-    for block in blocks:
-        offsets[block.name] = at
-        at += block.size
-    return offsets, at
-
-
-HEADER_OFFSETS, HEADER_SIZE = layout_offsets(HEADER)
-JOINT_OFFSETS, JOINT_STRIDE = layout_offsets(JOINT)
+HEADER_OFFSETS, HEADER_SIZE = HEADER.offsets, HEADER.size
+JOINT_OFFSETS, JOINT_STRIDE = JOINT.offsets, JOINT.size
 
 # the constants the kernels read, generated from the declaration above
 H_N = HEADER_OFFSETS["n"]
@@ -88,12 +69,8 @@ def packed_size(n: int) -> int:
 def block_view(par: np.ndarray, name: str, joint: int | None = None) -> np.ndarray:
     """The values of block ``name`` (of the header, or of joint ``joint``'s record)."""
     if joint is None:
-        o = HEADER_OFFSETS[name]
-        size = next(b.size for b in HEADER if b.name == name)
-        return par[o : o + size]
-    o = HEADER_SIZE + joint * JOINT_STRIDE + JOINT_OFFSETS[name]
-    size = next(b.size for b in JOINT if b.name == name)
-    return par[o : o + size]
+        return HEADER.view(par, name)
+    return JOINT.view(par, name, HEADER_SIZE + joint * JOINT_STRIDE)
 
 
 # Pinocchio joint models accepted: 1-DOF revolute and prismatic, axis-aligned or not; the

@@ -9,10 +9,11 @@ Spatial vectors are (linear, angular) pairs at the joint-frame origin. ``work[w 
 from __future__ import annotations
 
 from .._jit import inline_kernel, kernel
-from .robot_model import J_COM, J_INERTIA, J_MASS, Block, layout_offsets
+from .._layout import Block, Blocks
+from .robot_model import J_COM, J_INERTIA, J_MASS
 
 #: per-joint scratch of the kernels
-WORK = (
+WORK = Blocks(
     Block("rotation", 9, "R of ^λX_i(q), row-major"),
     Block("translation", 3, "p of ^λX_i(q)"),
     Block("velocity", 6, "spatial velocity v_i"),
@@ -25,7 +26,7 @@ WORK = (
     Block("u", 1, "ABA: u_i = τ_i - S_i^T p^A_i"),
     Block("composite_inertia", 13, "CRBA: mass, first moment h, rotational inertia about the joint origin"),
 )
-WORK_OFFSETS, WORK_STRIDE = layout_offsets(WORK)
+WORK_OFFSETS, WORK_STRIDE = WORK.offsets, WORK.size
 W_ROT = WORK_OFFSETS["rotation"]
 W_TRANS = WORK_OFFSETS["translation"]
 W_V = WORK_OFFSETS["velocity"]
