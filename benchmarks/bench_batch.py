@@ -43,7 +43,7 @@ def best_of(fn, repeat=2):
 def c_batch(tmp: str, openmp: bool):
     lib = Path(tmp) / f"libbatch{'_omp' if openmp else ''}.so"
     flags = ["-fopenmp"] if openmp else ["-Wno-unknown-pragmas"]
-    subprocess.check_call(["gcc", "-O2", *flags, "-shared", "-fPIC", str(HERE / "fcfsmc_batch.c"), "-o", str(lib), "-lm"])
+    subprocess.check_call(["gcc", "-O2", *flags, "-shared", "-fPIC", str(HERE / "fcfsmc_loop.c"), "-o", str(lib), "-lm"])
     c = ctypes.CDLL(str(lib))
     c.run_batch.argtypes = [ctypes.c_long, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
                             ctypes.c_double, ctypes.c_double, ctypes.c_void_p]

@@ -1,7 +1,8 @@
 /* Plain C reference of the benchmark closed loop: FCFSMC (eqs. 30-35, 67, M0 = nominal model)
  * on the two-link arm of eq. (68), reference (69), no disturbance, fixed step, Table 3 metrics
  * on every step. Written the way a C programmer would, for n = 2; it is the practical limit
- * the compiled Python core is measured against (benchmarks/bench_simulator.py). */
+ * the compiled Python core is measured against (benchmarks/bench_simulator.py, and from many
+ * starts benchmarks/bench_batch.py). */
 #include <math.h>
 
 typedef struct { double l1, l2, m1, m2, I1, I2, g; } Arm;
@@ -32,7 +33,8 @@ static double sigp(double x, double a) { return x == 0 ? 0 : sgn(x) * pow(fabs(x
 
 /* out: settle[2], tmin[2], tmax[2], tv, mae, energy_sum. p and q are runtime values, as the
  * gains of the compiled Python loop are. */
-void run(double t_final, double dt, int rk4, double p, double qq, double *out) {
+static void run_one(const double *q0, const double *dq0, double t_final, double dt, int rk4, double p, double qq,
+                    double *out) {
     Arm tr = {1.0, 0.8, 0.5, 1.5, 5.0, 5.0, 9.81}, nom = {1.0, 0.8, 0.6, 1.8, 6.0, 6.0, 9.81};
     const double delta = 0.01, r = 1.2, k = 1, K0 = 2, K1 = 2, K2 = 2;
     const double b0 = 12, b1 = 2.2, b2 = 2.8, m1 = 0.09, m2 = 0.2, s0 = 5e-3, thr = 1e-4;
@@ -40,7 +42,7 @@ void run(double t_final, double dt, int rk4, double p, double qq, double *out) {
     const double l1 = (0.5 * p * p - 2.5 * p + 3) * pow(delta, p - 1);
     const double l2 = (-p * p + 4 * p - 3) * pow(delta, p - 2);
     const double l3 = (0.5 * p * p - 1.5 * p + 1) * pow(delta, p - 3);
-    double q[2] = {1.0, 1.5}, dq[2] = {0, 0}, tau[2], prev[2] = {0, 0};
+    double q[2] = {q0[0], q0[1]}, dq[2] = {dq0[0], dq0[1]}, tau[2], prev[2] = {0, 0};
     double settle[2] = {NAN, NAN}, tmin[2] = {INFINITY, INFINITY}, tmax[2] = {-INFINITY, -INFINITY};
     double tv = 0, abs_e = 0, esum = 0;
     long steps = (long)floor(t_final / dt + 1e-9);
@@ -100,4 +102,18 @@ void run(double t_final, double dt, int rk4, double p, double qq, double *out) {
     }
     out[0] = settle[0]; out[1] = settle[1]; out[2] = tmin[0]; out[3] = tmin[1];
     out[4] = tmax[0]; out[5] = tmax[1]; out[6] = tv; out[7] = abs_e / (2.0 * (steps + 1)); out[8] = esum;
+}
+
+/* the paper's start q(0) = [1.0, 1.5], q̇(0) = 0 (benchmarks/bench_simulator.py) */
+void run(double t_final, double dt, int rk4, double p, double qq, double *out) {
+    static const double q0[2] = {1.0, 1.5}, dq0[2] = {0.0, 0.0};
+    run_one(q0, dq0, t_final, dt, rk4, p, qq, out);
+}
+
+/* many starts (benchmarks/bench_batch.py), RK4; q0s, dq0s: runs x 2, out: runs x 9 as run's.
+ * Serial with gcc -O2; with -fopenmp the runs are shared by threads (dynamic schedule). */
+void run_batch(long runs, const double *q0s, const double *dq0s, double t_final, double dt, double p, double qq,
+               double *out) {
+#pragma omp parallel for schedule(dynamic, 8)
+    for (long r = 0; r < runs; r++) run_one(q0s + 2 * r, dq0s + 2 * r, t_final, dt, 1, p, qq, out + 9 * r);
 }
