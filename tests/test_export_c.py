@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import ctypes
 import re
-import shutil
 import subprocess
 import tomllib
 from concurrent.futures import ThreadPoolExecutor
@@ -19,11 +18,8 @@ from fxsmc.export import ExportError, export_c, render
 from fxsmc.functions import fixed_tsm, s_p, sfsm, sig
 from fxsmc.scenario import build
 
-CC = shutil.which("gcc") or shutil.which("cc")
-needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler (gcc or cc) on PATH to build the exported C")
-CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
-# with --precision float, any double arithmetic left in the law is an error
-FLOAT_FLAGS = ["-Wdouble-promotion", "-Wfloat-conversion"]
+from _c_build import FLOAT_FLAGS, compile_c, needs_cc, run_example
+
 EXAMPLE = "examples/fcfsmc_paper.toml"
 
 #: every law and option: (controller table, simulation table)
@@ -47,12 +43,6 @@ CONTINUOUS = {"fcfsmc", "fcfsmc-scalar", "fcfsmc-saturated", "sfsmc-boundary-exa
 M_STATES = 12_000
 #: states() puts the singular points first: e = 0, |e| = delta, just inside delta, s = 0
 SINGULAR_ROWS = 4 * (M_STATES // 12)
-
-
-def compile_c(sources, output, extra=()):
-    res = subprocess.run([CC, *CFLAGS, *extra, *map(str, sources), "-o", str(output), "-lm"], capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
-    return output
 
 
 class Law:
@@ -226,18 +216,6 @@ def test_saturation_reaches_the_limit(laws, rng):
     law = laws["fcfsmc-saturated", "double"]
     tau, _ = law(0.0, *states(law.scenario.controller, rng, 2000))
     assert np.abs(tau).max(axis=0) == pytest.approx([20.0, 10.0], abs=0)
-
-
-def run_example(scenario, folder, precision="double"):
-    folder.mkdir()
-    for name, text in render(scenario, precision).items():
-        (folder / name).write_text(text)
-    exe = compile_c([folder / "example_loop.c", folder / "fxsmc_law.c"], folder / "example_loop")
-    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
-    settle = [None if v == "never" else float(v.removesuffix(" s"))
-              for v in re.findall(r"settling time, joint \d: (never|[\d.]+ s)", out)]
-    q = [float(v) for v in re.search(r"final q: (.*)", out).group(1).split()]
-    return settle, np.array(q)
 
 
 def experiment_scenario():

@@ -7,8 +7,6 @@ from __future__ import annotations
 import copy
 import ctypes
 import re
-import shutil
-import subprocess
 import tomllib
 from concurrent.futures import ThreadPoolExecutor
 
@@ -22,10 +20,8 @@ from fxsmc.export import render  # noqa: E402
 from fxsmc.functions import fixed_tsm, s_p, sfsm, sig  # noqa: E402
 from fxsmc.scenario import build  # noqa: E402
 
-CC = shutil.which("gcc") or shutil.which("cc")
-needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler (gcc or cc) on PATH to build the exported C")
-CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
-FLOAT_FLAGS = ["-Wdouble-promotion", "-Wfloat-conversion"]
+from _c_build import FLOAT_FLAGS, compile_c, needs_cc, run_example  # noqa: E402
+
 EXAMPLES = {"panda": "examples/panda_fcfsmc.toml", "ur5": "examples/ur5_fcfsmc.toml"}
 #: every law, with gains for any n (the two-link defaults of PD + gravity have 2 entries)
 LAWS = {
@@ -40,12 +36,6 @@ LAWS = {
 #: laws whose torque is continuous in the state (with s0 > 0; Fixed TSMC's slope jumps at delta1)
 CONTINUOUS = {"fcfsmc", "fcfsmc-scalar", "sfsmc-boundary-exact", "nftsmc", "pd-gravity"}
 M_STATES = 10_000
-
-
-def compile_c(sources, output, extra=()):
-    res = subprocess.run([CC, *CFLAGS, *extra, *map(str, sources), "-o", str(output), "-lm"], capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr[:4000]
-    return output
 
 
 def scenario_data(robot: str, law: str | None = None) -> dict:
@@ -254,17 +244,6 @@ def test_non_finite_input_on_a_robot_gives_nominal_gravity(exports):
     assert code[0] == 2 and np.allclose(tau[0], nominal.gravity(q[0]), rtol=1e-13, atol=1e-13)
     tau, code = ex.control(0.0, bad, ok, ok, ok, ok)
     assert code[0] == 1 and np.all(tau == 0.0)
-
-
-def run_example(scenario, folder, precision="double"):
-    folder.mkdir()
-    for name, text in render(scenario, precision).items():
-        (folder / name).write_text(text)
-    exe = compile_c([folder / "example_loop.c", folder / "fxsmc_law.c"], folder / "example_loop")
-    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
-    settle = [None if v == "never" else float(v.removesuffix(" s"))
-              for v in re.findall(r"settling time, joint \d: (never|[\d.]+ s)", out)]
-    return settle, np.array([float(v) for v in re.search(r"final q: (.*)", out).group(1).split()])
 
 
 @needs_cc
