@@ -12,6 +12,8 @@ import math
 import re
 from dataclasses import dataclass
 
+from .._validation import ParameterError
+
 PRECISIONS = ("double", "float")
 MATH_FUNCTIONS = ("sqrt", "pow", "fabs", "exp", "log", "sin", "cos", "copysign")
 _BINARY = ("pow", "copysign")
@@ -23,7 +25,7 @@ void volatile while _Bool _Complex _Imaginary""".split())
 _IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
 
 
-class ExportError(ValueError):
+class ExportError(ParameterError):
     """The scenario cannot be exported as asked; the message names the option or key."""
 
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validation import ParameterError
 from .objectives import OBJECTIVES
 from .space import Dim, parse_space
 from .starts import vertices as box_vertices
@@ -20,7 +21,7 @@ KEYS = ("trials", "seed", "objectives", "torque_limit", "starts", "q0", "dq0", "
         "sampler")
 
 
-class TuneError(ValueError):
+class TuneError(ParameterError):
     """A ``[tune]`` table, a command-line option or a study is not usable; the message says why."""
 
 

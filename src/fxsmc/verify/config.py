@@ -8,6 +8,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .._validation import ParameterError
+
 NUMBER = (int, float)
 SAMPLERS = ("sobol", "uniform")
 #: starts above this need an explicit ``--yes`` (a typo of three zeros costs hours)
@@ -15,7 +17,7 @@ LARGE_STARTS = 1_000_000
 KEYS = ("starts", "seed", "q0", "dq0", "sampler", "mass_scale", "payload_mass", "disturbance_scale", "chunk")
 
 
-class VerifyError(ValueError):
+class VerifyError(ParameterError):
     """Bad input to ``fxsmc verify``; the message names the key or option."""
 
 

@@ -1,0 +1,35 @@
+"""``fxsmc verify``: a law over sampled starts against Theorem 2."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from ._app import app, console, guarded, say
+
+
+@app.command()
+@guarded
+def verify(
+    scenario: Path = typer.Argument(..., help="scenario TOML file with a [verify] table"),
+    out: Path = typer.Option(..., "--out", help="output folder (verify.json, runs.csv, figures)"),
+    search: bool = typer.Option(False, "--search", help="also search the start box for the worst settling time"),
+    backend: str = typer.Option("local", "--backend", help="local (threads) or dask"),
+    scheduler: str = typer.Option(None, "--scheduler", help="dask scheduler address (default: a local cluster)"),
+    resume: bool = typer.Option(False, "--resume", help="continue an interrupted sweep into OUT"),
+    yes: bool = typer.Option(False, "--yes", help="allow more than a million starts"),
+    chunk: int = typer.Option(None, "--chunk", help="runs per chunk (default: [verify] chunk, or 500)"),
+    threads: int = typer.Option(None, "--threads", help="threads of the local backend"),
+) -> None:
+    """Check a law over the sampled starts of the scenario's [verify] table against Theorem 2."""
+    from ..verify import verify as run_verify
+    from ..verify.progress import chunk_bar
+
+    with chunk_bar(console) as update:
+        s = run_verify(scenario, out, search=search, backend=backend, scheduler=scheduler, resume=resume, yes=yes,
+                       chunk=chunk, threads=threads, progress=update)
+    st, b = s["settling_time"], s["bound"]
+    say(f"{s['starts']} starts: settled {100 * s['settled_fraction']:.2f} %, settling time max {st['max']} s, "
+        f"p99 {st['p99']} s; T_max {b['T_max']} s; {s['throughput_traj_steps_per_s']:.3g} "
+        f"trajectory-steps/s; wrote {out}")
