@@ -132,20 +132,8 @@ def identify_samples(model, train: Samples, options: IdentifyOptions = IdentifyO
                               "to keep their URDF values")
 
     # 3. weighted least squares on the base parameters
-    beta_ols = np.linalg.lstsq(W, tau, rcond=None)[0]
-    e = (tau - W @ beta_ols).reshape(-1, n)
-    dof = max(rows - nb, 1)
-    sigma = np.sqrt(np.sum(e**2, axis=0) / (dof / n))
-    floor = 1e-12 * max(np.sqrt(np.mean(tau**2)), 1e-300)
-    sigma = np.maximum(sigma, floor)
-    g = np.tile(1.0 / sigma, len(train))
-    Wg, tg = W * g[:, None], tau * g
-    beta, *_ = np.linalg.lstsq(Wg, tg, rcond=None)
-    s2 = float(np.sum((tg - Wg @ beta) ** 2) / dof)
-    A = Wg.T @ Wg
+    beta, beta_cov, sigma, s2, A = weighted_least_squares(W, tau, n)
     w, V = np.linalg.eigh(A)
-    keep = w > w.max() * 1e-14
-    beta_cov = (V[:, keep] / w[keep]) @ V[:, keep].T * s2
     R = np.sqrt(np.maximum(w, 0))[:, None] * V.T  # R^T R = A
 
     # 4. physically consistent parameters
@@ -218,6 +206,26 @@ def identify_samples(model, train: Samples, options: IdentifyOptions = IdentifyO
                           x_cov_pinv_of=structure.K.T @ (A / max(s2, 1e-300)) @ structure.K, free=Z, scale=D,
                           condition_number=cond, payload=payload, unexcited=tuple(unexcited), options=options,
                           armature=armature, stats=stats)
+
+
+def weighted_least_squares(W: np.ndarray, tau: np.ndarray, n: int):
+    """β̂, cov β̂, σ per joint, s² and WᵀG²W for the stacked W β = τ (rows sample-major, n joints):
+    ordinary least squares for each joint's residual deviation σ_i, then rows weighted by 1/σ_i."""
+    rows, nb = W.shape
+    beta_ols = np.linalg.lstsq(W, tau, rcond=None)[0]
+    e = (tau - W @ beta_ols).reshape(-1, n)
+    dof = max(rows - nb, 1)
+    sigma = np.sqrt(np.sum(e**2, axis=0) / (dof / n))
+    sigma = np.maximum(sigma, 1e-12 * max(np.sqrt(np.mean(tau**2)), 1e-300))  # a noise-free log
+    g = np.tile(1.0 / sigma, rows // n)
+    Wg, tg = W * g[:, None], tau * g
+    beta = np.linalg.lstsq(Wg, tg, rcond=None)[0]
+    s2 = float(np.sum((tg - Wg @ beta) ** 2) / dof)
+    A = Wg.T @ Wg
+    w, V = np.linalg.eigh(A)
+    keep = w > w.max() * 1e-14
+    cov = (V[:, keep] / w[keep]) @ V[:, keep].T * s2
+    return beta, cov, sigma, s2, A
 
 
 def _unexcited(W, colnorm, tol, labels) -> list[str]:

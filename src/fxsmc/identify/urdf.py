@@ -32,7 +32,7 @@ def merged_links(urdf: str | Path, locked_joints) -> dict[int, tuple[str, list[s
         if f.type != pin.FrameType.BODY or f.parentJoint == 0:
             continue
         j = int(f.parentJoint)
-        prev = model.frames[f.previousFrame]
+        prev = model.frames[f.parentFrame]
         child, others = out.get(j, (None, []))
         if prev.type == pin.FrameType.JOINT and prev.name == model.names[j]:
             child = f.name
