@@ -89,7 +89,10 @@ def _columns(path: Path, header: list[str], n: int | None) -> dict[str, list[int
         raise LogError(f"{path}: no torque columns tau1..taun{hint}")
     nq = counts["q"]
     if counts["tau"] != nq:
-        raise LogError(f"{path}: {nq} position columns q1..q{nq} but {counts['tau']} torque columns tau1..tau{counts['tau']}")
+        prefix = "tau" if counts["tau"] < nq else "q"
+        missing = ", ".join(f"{prefix}{k}" for k in range(min(nq, counts["tau"]) + 1, max(nq, counts["tau"]) + 1))
+        raise LogError(f"{path}: {nq} position columns q1..q{nq} but {counts['tau']} torque columns "
+                       f"tau1..tau{counts['tau']}: missing {missing}")
     if counts["dq"] not in (0, nq):
         raise LogError(f"{path}: {nq} position columns but {counts['dq']} velocity columns dq1..dq{counts['dq']} "
                        "(give all of them or none)")

@@ -47,6 +47,9 @@ def identify(log: str | Path | JointLog, arm, options: IdentifyOptions = Identif
         log = read_log(log, n)
     elif log.n != n:
         raise ParameterError(f"{log.source}: the log has {log.n} joints but the robot {arm.name!r} has {n}")
+    if log.t.size * n <= 13 * n:
+        raise ParameterError(f"{log.source}: {log.t.size} samples x {n} joints = {log.t.size * n} equations, no more than "
+                             f"the {13 * n} parameters (10 per body, 3 friction per joint): log more samples")
     lower, upper = arm.position_limits
     check_radians(log, revolute_mask(model), lower, upper)
     options = IdentifyOptions(**{**options.__dict__, "armature": tuple(options.armature_for(n))}) \

@@ -1,0 +1,113 @@
+"""fxsmc identify on the command line: its outputs, and every bad log refused with exit 2, nothing written."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pinocchio")
+
+from typer.testing import CliRunner  # noqa: E402
+
+from fxsmc.cli import app  # noqa: E402
+
+from _identify_cases import HEADER, torques, trajectory, true_arm, write_arm3, write_log  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def case(tmp_path_factory):
+    root = tmp_path_factory.mktemp("identify_cli")
+    urdf = write_arm3(root)
+    plant = true_arm(urdf, mass_scale=1.0)  # the URDF is right but for the payload and friction
+    t = np.arange(0.0, 8.0, 2e-3)
+    q, dq, ddq = trajectory(t, 3, seed=2)
+    tau = torques(plant, q, dq, ddq)
+    return root, urdf, t, q, dq, tau
+
+
+def run(*args):
+    return CliRunner().invoke(app, ["identify", *map(str, args)])
+
+
+def test_identify_writes_the_set_with_the_issue_keys(case, tmp_path):
+    root, urdf, t, q, dq, tau = case
+    # irregular sampling, no velocity columns, an extra column: all handled
+    keep = np.sort(np.r_[0, np.random.default_rng(0).choice(np.arange(1, t.size), t.size // 2, replace=False)])
+    log = write_log(tmp_path / "log.csv", t[keep], q[keep], dq[keep], tau[keep], with_dq=False)
+    res = run(log, "--urdf", urdf, "--out", tmp_path / "out", "--payload")
+    assert res.exit_code == 0, res.output
+    out = tmp_path / "out"
+    assert {p.name for p in out.iterdir()} >= {"identified.urdf", "identify.json", "residuals.png"}
+    data = json.loads((out / "identify.json").read_text())
+    for key in ("samples", "train", "test", "base_parameters", "condition_number", "rms_urdf", "rms_identified",
+                "max_abs_identified_test", "bodies", "friction", "friction_smoothing", "payload", "physically_consistent"):
+        assert key in data
+    assert set(data["rms_urdf"]) == {"train", "test"} and len(data["rms_urdf"]["test"]) == 3
+    assert set(data["friction"][0]) >= {"viscous", "coulomb", "offset"}
+    assert set(data["payload"]) == {"mass", "com", "inertia"}
+    assert data["train"] + data["test"] == data["samples"]
+    assert abs(data["test"] / data["samples"] - 0.3) < 0.01
+    assert data["physically_consistent"] is True
+    # the 1.2 kg payload at (0.05, 0.01, 0.02) m, through resampling and filtering
+    assert data["payload"]["mass"] == pytest.approx(1.2, rel=0.01)
+    assert np.allclose(data["payload"]["com"], [0.05, 0.01, 0.02], atol=5e-3)  # the issue asks 1 cm
+    assert all(i < u for i, u in zip(data["rms_identified"]["test"], data["rms_urdf"]["test"]))
+
+
+def test_config_table_sets_the_options(case, tmp_path):
+    root, urdf, t, q, dq, tau = case
+    log = write_log(tmp_path / "log.csv", t, q, dq, tau)
+    (tmp_path / "id.toml").write_text("[identify]\ntest_fraction = 0.5\ncutoff_hz = 8.0\n")
+    res = run(log, "--urdf", urdf, "--out", tmp_path / "out", "--config", tmp_path / "id.toml")
+    assert res.exit_code == 0, res.output
+    data = json.loads((tmp_path / "out" / "identify.json").read_text())
+    assert abs(data["test"] / data["samples"] - 0.5) < 0.01
+    (tmp_path / "bad.toml").write_text("[identify]\ncutof_hz = 8.0\n")
+    res = run(log, "--urdf", urdf, "--out", tmp_path / "out2", "--config", tmp_path / "bad.toml")
+    assert res.exit_code == 2 and "cutof_hz" in res.output and not (tmp_path / "out2").exists()
+
+
+def _csv(path, header, rows):
+    path.write_text(header + "\n" + "\n".join(",".join(f"{v:.12g}" for v in r) for r in rows) + "\n")
+    return path
+
+
+BAD = {
+    "missing torque column": lambda t, q, dq, tau: (HEADER(3).replace(",tau3", ""), np.c_[t, q, dq, tau[:, :2]], "tau3"),
+    "misnamed positions": lambda t, q, dq, tau: (HEADER(3).replace("q1,q2,q3", "pos1,pos2,pos3").replace("dpos", "dq"),
+                                                 np.c_[t, q, dq, tau], "pos1"),
+    "no time column": lambda t, q, dq, tau: (HEADER(3).replace("t,", "time,", 1), np.c_[t, q, dq, tau], "'t'"),
+    "time not increasing": lambda t, q, dq, tau: (HEADER(3), np.c_[np.r_[t[:100], t[99], t[101:]], q, dq, tau], "row 102"),
+    "too few samples": lambda t, q, dq, tau: (HEADER(3), np.c_[t, q, dq, tau][:12], "parameters"),
+    "robot at rest": lambda t, q, dq, tau: (HEADER(3), np.c_[t, 0 * q + 0.2, 0 * dq, 0 * tau + tau[0]], "does not excite"),
+    "degrees": lambda t, q, dq, tau: (HEADER(3), np.c_[t, np.rad2deg(q), np.rad2deg(dq), tau], "degrees"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(BAD))
+def test_bad_log_exits_2_naming_the_problem_and_writes_nothing(case, tmp_path, name):
+    root, urdf, t, q, dq, tau = case
+    header, rows, needle = BAD[name](t, q, dq, tau)
+    log = _csv(tmp_path / "log.csv", header, rows)
+    res = run(log, "--urdf", urdf, "--out", tmp_path / "out")
+    assert res.exit_code == 2, res.output
+    assert needle in res.output
+    assert not (tmp_path / "out").exists()
+
+
+def test_nan_row_and_joint_count_are_named(case, tmp_path):
+    root, urdf, t, q, dq, tau = case
+    rows = np.c_[t, q, dq, tau]
+    rows[40, 5] = np.nan
+    res = run(_csv(tmp_path / "nan.csv", HEADER(3), rows), "--urdf", urdf, "--out", tmp_path / "out")
+    assert res.exit_code == 2 and "row 42" in res.output and "'dq2'" in res.output
+    res = run(_csv(tmp_path / "two.csv", HEADER(2), np.c_[t, q[:, :2], dq[:, :2], tau[:, :2]]), "--urdf", urdf,
+              "--out", tmp_path / "out")
+    assert res.exit_code == 2 and "2 joints" in res.output and "robot has 3" in res.output
+    res = run(tmp_path / "none.csv", "--urdf", urdf, "--out", tmp_path / "out")
+    assert res.exit_code == 2 and "not found" in res.output
+    res = run(tmp_path / "two.csv", "--out", tmp_path / "out")
+    assert res.exit_code == 2 and "--robot" in res.output
+    assert not (tmp_path / "out").exists()
