@@ -87,6 +87,7 @@ def identify_samples(model, train: Samples, options: IdentifyOptions = IdentifyO
     ``train``; ``lower``, ``upper``, ``velocity`` bound the random states of the structure."""
     from scipy.linalg import block_diag
     from scipy.optimize import least_squares
+    from threadpoolctl import threadpool_limits
 
     n = model.nv
     eps = options.friction_smoothing
@@ -120,10 +121,10 @@ def identify_samples(model, train: Samples, options: IdentifyOptions = IdentifyO
                              f"{nb} base parameters: log more samples (or lower test_fraction)")
 
     # 2. excitation of the base parameters by this log
-    colnorm = np.linalg.norm(W, axis=0)
     labels = structure.labels()
+    colnorm = np.sqrt(np.einsum("ij,ij->j", W, W))
     dead = [labels[k] for k in np.flatnonzero(colnorm == 0)]
-    unexcited = _unexcited(W, colnorm, options.excitation_tolerance, labels)
+    unexcited = _unexcited(W.T @ W, options.excitation_tolerance, labels)
     if unexcited and options.rank_deficient == "error":
         raise ExcitationError(f"the log does not excite {len(unexcited)} of the {nb} base parameters, which cannot be "
                               f"identified from it: {'; '.join(unexcited[:12])}{' ...' if len(unexcited) > 12 else ''}"
@@ -187,9 +188,9 @@ def identify_samples(model, train: Samples, options: IdentifyOptions = IdentifyO
         return np.vstack([top, sl * block_diag(*blocks, np.diag(1.0 / D[10 * nbody :]))])
 
     lo = np.r_[np.full(10 * nbody, -np.inf), fric_lo]
-    sol = least_squares(residual, start, jac=jacobian, bounds=(lo, np.full(lo.size, np.inf)), method="trf",
-                        ftol=1e-15, xtol=1e-15, gtol=1e-15, max_nfev=max_evaluations,
-                        verbose=int(__import__("os").environ.get("IDV", "0")))
+    with threadpool_limits(1, "blas"):  # small dense algebra: threads only contend
+        sol = least_squares(residual, start, jac=jacobian, bounds=(lo, np.full(lo.size, np.inf)), method="trf",
+                            ftol=1e-15, xtol=1e-15, gtol=1e-15, max_nfev=max_evaluations)
     x = unpack(sol.x)[0]
     theta = theta0.copy()
     payload = None
@@ -199,7 +200,8 @@ def identify_samples(model, train: Samples, options: IdentifyOptions = IdentifyO
     else:
         theta = x[: 10 * n].copy()
     phi = x[10 * nbody :].copy()
-    cond = float(np.linalg.cond(W))
+    ev = np.linalg.eigvalsh(W.T @ W)
+    cond = float(np.sqrt(ev[-1] / ev[0])) if ev[0] > 0 else float("inf")
     stats = dict(sigma=sigma.tolist(), weighted_residual_variance=s2, optimizer=dict(status=int(sol.status),
                  evaluations=int(sol.nfev), cost=float(sol.cost)), dead=dead)
     return Identification(theta=theta, phi=phi, theta_urdf=theta0, base=structure, beta=beta, beta_cov=beta_cov, x=x,
@@ -210,33 +212,56 @@ def identify_samples(model, train: Samples, options: IdentifyOptions = IdentifyO
 
 def weighted_least_squares(W: np.ndarray, tau: np.ndarray, n: int):
     """β̂, cov β̂, σ per joint, s² and WᵀG²W for the stacked W β = τ (rows sample-major, n joints):
-    ordinary least squares for each joint's residual deviation σ_i, then rows weighted by 1/σ_i."""
+    ordinary least squares for each joint's residual deviation σ_i, then rows weighted by 1/σ_i.
+
+    Both fits solve the normal equations of the column-scaled regressor from per-joint Gram
+    matrices (one pass over the big matrix; the scaled condition number stays small, so squaring
+    it costs no accuracy that matters), and the residuals are computed directly."""
     rows, nb = W.shape
-    beta_ols = np.linalg.lstsq(W, tau, rcond=None)[0]
-    e = (tau - W @ beta_ols).reshape(-1, n)
+    scale = np.linalg.norm(W, axis=0)
+    scale[scale == 0] = 1.0
+    Ws = (W / scale).reshape(-1, n, nb)
+    ts = tau.reshape(-1, n)
+    gram = np.einsum("kja,kjb->jab", Ws, Ws)  # per joint: W_jᵀ W_j
+    rhs = np.einsum("kja,kj->ja", Ws, ts)  # per joint: W_jᵀ τ_j
+
+    def solve(weights):
+        A = np.tensordot(weights, gram, axes=1)
+        w, V = np.linalg.eigh(A)
+        keep = w > w.max() * 1e-14
+        inv = lambda b: (V[:, keep] / w[keep]) @ (V[:, keep].T @ b)  # noqa: E731
+        y = inv(weights @ rhs)
+        for _ in range(2):  # iterative refinement on the residual: the accuracy of a QR solve
+            e = ts - np.einsum("kja,a->kj", Ws, y)
+            y = y + inv(np.einsum("kja,kj->a", Ws, e * weights))
+        return y, A, w, V, keep
+
     dof = max(rows - nb, 1)
+    y = solve(np.ones(n))[0]
+    e = ts - np.einsum("kja,a->kj", Ws, y)
     sigma = np.sqrt(np.sum(e**2, axis=0) / (dof / n))
     sigma = np.maximum(sigma, 1e-12 * max(np.sqrt(np.mean(tau**2)), 1e-300))  # a noise-free log
-    g = np.tile(1.0 / sigma, rows // n)
-    Wg, tg = W * g[:, None], tau * g
-    beta = np.linalg.lstsq(Wg, tg, rcond=None)[0]
-    s2 = float(np.sum((tg - Wg @ beta) ** 2) / dof)
-    A = Wg.T @ Wg
-    w, V = np.linalg.eigh(A)
-    keep = w > w.max() * 1e-14
-    cov = (V[:, keep] / w[keep]) @ V[:, keep].T * s2
-    return beta, cov, sigma, s2, A
+    y, A, w, V, keep = solve(1.0 / sigma**2)
+    e = (ts - np.einsum("kja,a->kj", Ws, y)) / sigma
+    s2 = float(np.sum(e**2) / dof)
+    beta = y / scale
+    cov = ((V[:, keep] / w[keep]) @ V[:, keep].T) * s2 / np.outer(scale, scale)
+    return beta, cov, sigma, s2, A * np.outer(scale, scale)  # W = W_s diag(scale)
 
 
-def _unexcited(W, colnorm, tol, labels) -> list[str]:
-    """Base parameters the log leaves (numerically) unexcited: the columns a pivoted QR of the
-    column-scaled W_b puts after its numerical rank."""
+def _unexcited(gram: np.ndarray, tol, labels) -> list[str]:
+    """Base parameters the log leaves (numerically) unexcited: the columns that a pivoted QR of
+    the column-scaled W_b puts after its numerical rank. Any B with BᵀB = W_bᵀW_b has the same
+    pivoted R, so B is the Gram matrix's square root (small) rather than W_b (long)."""
     from scipy.linalg import qr
 
-    Wn = W / np.where(colnorm > 0, colnorm, 1.0)
-    _, Rq, perm = qr(Wn, mode="economic", pivoting=True)
-    d = np.abs(np.diag(Rq))
-    rank = int(np.sum(d > tol * d[0])) if d.size and d[0] > 0 else 0
+    d = np.sqrt(np.maximum(np.diag(gram), 0))
+    d[d == 0] = 1.0
+    w, V = np.linalg.eigh(gram / np.outer(d, d))
+    B = np.sqrt(np.maximum(w, 0))[:, None] * V.T
+    _, Rq, perm = qr(B, pivoting=True)
+    r = np.abs(np.diag(Rq))
+    rank = int(np.sum(r > tol * r[0])) if r.size and r[0] > 0 else 0
     return [labels[k] for k in sorted(perm[rank:])]
 
 
