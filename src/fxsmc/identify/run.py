@@ -65,13 +65,12 @@ def identify(log: str | Path | JointLog, arm, options: IdentifyOptions = Identif
 def evaluate(arm, ident: Identification, train: Samples, test: Samples, samples: int) -> IdentifyResult:
     model = arm.model
     theta0 = ident.theta_urdf
-    rms, predicted = {}, {}
-    for label, theta, phi in (("urdf", theta0, np.zeros_like(ident.phi)), ("identified", ident.theta, ident.phi)):
-        rms[label] = {}
-        for part, s in (("train", train), ("test", test)):
-            Y = inertial_regressor(model, s.q, s.dq, s.ddq)
-            tau = (Y @ theta + friction_regressor(s.dq, ident.options.friction_smoothing) @ phi).reshape(s.q.shape)
-            tau = tau + ident.armature * s.ddq
+    rms, predicted = {"urdf": {}, "identified": {}}, {}
+    for part, s in (("train", train), ("test", test)):
+        Y = inertial_regressor(model, s.q, s.dq, s.ddq)  # once per part, for both models
+        Yf = friction_regressor(s.dq, ident.options.friction_smoothing)
+        for label, theta, phi in (("urdf", theta0, np.zeros_like(ident.phi)), ("identified", ident.theta, ident.phi)):
+            tau = (Y @ theta + Yf @ phi).reshape(s.q.shape) + ident.armature * s.ddq
             rms[label][part] = np.sqrt(np.mean((tau - s.tau) ** 2, axis=0)).tolist()
             predicted[label, part] = tau
     return IdentifyResult(arm=arm, identification=ident, train=train, test=test, samples=samples,

@@ -84,10 +84,20 @@ def predict(model, theta, phi, armature, eps, samples: Samples) -> np.ndarray:
 def identify_samples(model, train: Samples, options: IdentifyOptions = IdentifyOptions(), *,
                      lower=None, upper=None, velocity=None, max_evaluations: int = 400) -> Identification:
     """Identify the model of ``model`` (a Pinocchio model: the URDF's structure and θ_0) from
-    ``train``; ``lower``, ``upper``, ``velocity`` bound the random states of the structure."""
+    ``train``; ``lower``, ``upper``, ``velocity`` bound the random states of the structure.
+
+    BLAS runs single-threaded here: the matrices are long and thin (N n × ~60) or small, where
+    threads gain little and contend much on a shared machine (measured: a 155 × 91 SVD takes
+    4 ms on one thread, 75 ms with OpenBLAS's default threads on two loaded cores)."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1, "blas"):
+        return _identify_samples(model, train, options, lower, upper, velocity, max_evaluations)
+
+
+def _identify_samples(model, train, options, lower, upper, velocity, max_evaluations) -> Identification:
     from scipy.linalg import block_diag
     from scipy.optimize import least_squares
-    from threadpoolctl import threadpool_limits
 
     n = model.nv
     eps = options.friction_smoothing
@@ -188,9 +198,8 @@ def identify_samples(model, train: Samples, options: IdentifyOptions = IdentifyO
         return np.vstack([top, sl * block_diag(*blocks, np.diag(1.0 / D[10 * nbody :]))])
 
     lo = np.r_[np.full(10 * nbody, -np.inf), fric_lo]
-    with threadpool_limits(1, "blas"):  # small dense algebra: threads only contend
-        sol = least_squares(residual, start, jac=jacobian, bounds=(lo, np.full(lo.size, np.inf)), method="trf",
-                            ftol=1e-15, xtol=1e-15, gtol=1e-15, max_nfev=max_evaluations)
+    sol = least_squares(residual, start, jac=jacobian, bounds=(lo, np.full(lo.size, np.inf)), method="trf",
+                        ftol=1e-15, xtol=1e-15, gtol=1e-15, max_nfev=max_evaluations)
     x = unpack(sol.x)[0]
     theta = theta0.copy()
     payload = None
@@ -222,8 +231,10 @@ def weighted_least_squares(W: np.ndarray, tau: np.ndarray, n: int):
     scale[scale == 0] = 1.0
     Ws = (W / scale).reshape(-1, n, nb)
     ts = tau.reshape(-1, n)
-    gram = np.einsum("kja,kjb->jab", Ws, Ws)  # per joint: W_jᵀ W_j
-    rhs = np.einsum("kja,kj->ja", Ws, ts)  # per joint: W_jᵀ τ_j
+    gram = np.stack([Ws[:, j].T @ Ws[:, j] for j in range(n)])  # per joint: W_jᵀ W_j
+    rhs = np.stack([Ws[:, j].T @ ts[:, j] for j in range(n)])  # per joint: W_jᵀ τ_j
+    flat = Ws.reshape(rows, nb)
+    fitted = lambda y: (flat @ y).reshape(-1, n)  # noqa: E731
 
     def solve(weights):
         A = np.tensordot(weights, gram, axes=1)
@@ -232,17 +243,17 @@ def weighted_least_squares(W: np.ndarray, tau: np.ndarray, n: int):
         inv = lambda b: (V[:, keep] / w[keep]) @ (V[:, keep].T @ b)  # noqa: E731
         y = inv(weights @ rhs)
         for _ in range(2):  # iterative refinement on the residual: the accuracy of a QR solve
-            e = ts - np.einsum("kja,a->kj", Ws, y)
-            y = y + inv(np.einsum("kja,kj->a", Ws, e * weights))
+            e = (ts - fitted(y)) * weights
+            y = y + inv(flat.T @ e.reshape(-1))
         return y, A, w, V, keep
 
     dof = max(rows - nb, 1)
     y = solve(np.ones(n))[0]
-    e = ts - np.einsum("kja,a->kj", Ws, y)
+    e = ts - fitted(y)
     sigma = np.sqrt(np.sum(e**2, axis=0) / (dof / n))
     sigma = np.maximum(sigma, 1e-12 * max(np.sqrt(np.mean(tau**2)), 1e-300))  # a noise-free log
     y, A, w, V, keep = solve(1.0 / sigma**2)
-    e = (ts - np.einsum("kja,a->kj", Ws, y)) / sigma
+    e = (ts - fitted(y)) / sigma
     s2 = float(np.sum(e**2) / dof)
     beta = y / scale
     cov = ((V[:, keep] / w[keep]) @ V[:, keep].T) * s2 / np.outer(scale, scale)
