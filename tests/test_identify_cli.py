@@ -111,3 +111,49 @@ def test_nan_row_and_joint_count_are_named(case, tmp_path):
     res = run(tmp_path / "two.csv", "--out", tmp_path / "out")
     assert res.exit_code == 2 and "--robot" in res.output
     assert not (tmp_path / "out").exists()
+
+
+def test_scenario_nominal_is_the_identified_model(case, tmp_path):
+    from fxsmc.scenario import ScenarioError, load
+
+    root, urdf, t, q, dq, tau = case
+    log = write_log(tmp_path / "log.csv", t, q, dq, tau)
+    assert run(log, "--urdf", urdf, "--out", tmp_path / "id").exit_code == 0
+    text = f"""[plant]
+model = "robot"
+urdf = "{urdf}"
+payload_mass = 1.2
+payload_com = [0.05, 0.01, 0.02]
+friction_viscous = [0.4, 0.3, 0.2]
+friction_coulomb = [0.8, 0.6, 0.3]
+nominal = {{ urdf = "id/identified.urdf", identify = "id/identify.json" }}
+[controller]
+type = "fcfsmc"
+[reference]
+type = "constant"
+value = [0.1, 0.2, 0.3]
+[simulation]
+t_final = 0.01
+dt = 1e-3
+"""
+    (tmp_path / "s.toml").write_text(text)
+    sc = load(tmp_path / "s.toml")
+    nominal, plant = sc.controller.model, sc.plant
+    summary = json.loads((tmp_path / "id" / "identify.json").read_text())
+    assert np.allclose(nominal.friction_viscous, [f["viscous"] for f in summary["friction"]])
+    # the identified model is the plant (payload and friction included) up to the fit's error;
+    # the URDF's misses the payload and the friction
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        qr, vr = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
+        M, h, g = plant.terms(qr, vr)
+        M0, h0, g0 = nominal.terms(qr, vr)
+        Mu, hu, gu = plant.nominal().terms(qr, vr)
+        assert np.linalg.norm(g0 - g) < 0.05 * np.linalg.norm(gu - g)
+        assert np.linalg.norm(M0 - M) < 0.1 * np.linalg.norm(Mu - M)
+    (tmp_path / "bad.toml").write_text(text.replace('identify = "id/identify.json"', 'identify = "id/none.json"'))
+    with pytest.raises(ScenarioError, match=r"\[plant.nominal\] identify: file not found"):
+        load(tmp_path / "bad.toml")
+    (tmp_path / "bad2.toml").write_text(text.replace("nominal = {{", "nominal = {{").replace('urdf = "id/identified.urdf", ', ""))
+    with pytest.raises(ScenarioError, match=r"\[plant.nominal\] urdf is required"):
+        load(tmp_path / "bad2.toml")

@@ -111,6 +111,9 @@ ROBOT_KEYS = {
     "robot": Key(STRING), "urdf": Key(STRING), "locked_joints": Key(TABLE), "armature": Key(GAIN),
     "payload_mass": Key(NUMBER), "payload_com": Key(NUMBERS), "mass_scale": Key(NUMBER),
     "friction_viscous": Key(GAIN), "friction_coulomb": Key(GAIN), "friction_smoothing": Key(NUMBER),
+    # the controller's model from `fxsmc identify` (docs/identify.md)
+    "nominal": Key(TABLE, keys={"urdf": Key(STRING), "identify": Key(STRING), "friction_viscous": Key(GAIN),
+                                "friction_coulomb": Key(GAIN), "friction_smoothing": Key(NUMBER)}),
 }
 
 
@@ -125,7 +128,7 @@ def _robot(data: dict, ctx: Context):
     if ("robot" in data) == ("urdf" in data):
         raise ScenarioError("[plant] model 'robot' needs exactly one of robot = NAME "
                             f"(one of {', '.join(EXAMPLES)}) or urdf = PATH")
-    options = {k: (tuple(v) if isinstance(v, list) else v) for k, v in data.items() if k not in ("robot", "urdf")}
+    options = {k: (tuple(v) if isinstance(v, list) else v) for k, v in data.items() if k not in ("robot", "urdf", "nominal")}
     if "locked_joints" in options:
         locked = options["locked_joints"]
         bad = [k for k, v in locked.items() if not _is_number(v)]
@@ -148,6 +151,13 @@ def _robot(data: dict, ctx: Context):
     except Exception as exc:  # a URDF that Pinocchio cannot parse raises its own error types
         raise ScenarioError(f"[plant] cannot build the robot: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}") from None
     ctx.n, ctx.nominal, ctx.default_q0 = true.n, true.nominal(), ()
+    if "nominal" in data:
+        from .identify.nominal import identified_nominal
+
+        try:
+            ctx.nominal = identified_nominal(data["nominal"], true, ctx.base_dir)
+        except (ValueError, TypeError) as exc:
+            raise ScenarioError(str(exc) if str(exc).startswith("[plant") else f"[plant.nominal] {exc}") from None
     return true
 
 
