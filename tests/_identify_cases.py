@@ -51,11 +51,12 @@ def trajectory(t: np.ndarray, n: int, seed: int = 0, amplitude: float = 0.7, sti
     return q, dq, ddq
 
 
-def true_arm(urdf, mass_scale=1.15):
-    """The 'real' robot: 1.2 kg payload, friction, links ``mass_scale`` heavier than the URDF says."""
+def true_arm(urdf, mass_scale=1.15, armature=0.0):
+    """The 'real' robot: 1.2 kg payload, friction, links ``mass_scale`` heavier than the URDF says
+    (and a known rotor ``armature``)."""
     from fxsmc.plants.robot import RobotArm
 
-    return RobotArm.from_urdf(urdf, payload_mass=1.2, payload_com=(0.05, 0.01, 0.02), mass_scale=mass_scale,
+    return RobotArm.from_urdf(urdf, armature=armature, payload_mass=1.2, payload_com=(0.05, 0.01, 0.02), mass_scale=mass_scale,
                               friction_viscous=[0.4, 0.3, 0.2], friction_coulomb=[0.8, 0.6, 0.3], friction_smoothing=1e-2)
 
 

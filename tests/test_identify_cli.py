@@ -157,3 +157,55 @@ dt = 1e-3
     (tmp_path / "bad2.toml").write_text(text.replace("nominal = {{", "nominal = {{").replace('urdf = "id/identified.urdf", ', ""))
     with pytest.raises(ScenarioError, match=r"\[plant.nominal\] urdf is required"):
         load(tmp_path / "bad2.toml")
+
+
+def test_bounds_from_the_identification(case, tmp_path):
+    """fxsmc bounds on an identified nominal model: γ from the covariance, b0 from the residuals,
+    both far below the bounds the URDF needs against the same plant."""
+    from fxsmc.identify.data_bounds import data_bounds, load_summary
+    from fxsmc.model_bounds import estimate_bounds
+    from fxsmc.scenario import load
+
+    root, urdf, t, q, dq, tau = case
+    # rotors (known armature 0.05 kg m^2) keep M(q) away from singular, as on a real arm
+    # and a wide, long motion excites the inertias well enough for a small γ
+    plant = true_arm(urdf, mass_scale=1.0, armature=0.05)
+    t = np.arange(0.0, 20.0, 2e-3)
+    q, dq, ddq = trajectory(t, 3, seed=3, amplitude=2.0)
+    noisy = torques(plant, q, dq, ddq) + np.random.default_rng(1).normal(0, 0.05, (t.size, 3))
+    log = write_log(tmp_path / "log.csv", t, q, dq, noisy)
+    (tmp_path / "id.toml").write_text("[identify]\narmature = 0.05\n")
+    assert run(log, "--urdf", urdf, "--out", tmp_path / "id", "--config", tmp_path / "id.toml").exit_code == 0
+    (tmp_path / "s.toml").write_text(f"""[plant]
+model = "robot"
+urdf = "{urdf}"
+armature = 0.05
+payload_mass = 1.2
+payload_com = [0.05, 0.01, 0.02]
+friction_viscous = [0.4, 0.3, 0.2]
+friction_coulomb = [0.8, 0.6, 0.3]
+nominal = {{ urdf = "id/identified.urdf", identify = "id/identify.json" }}
+[reference]
+type = "sine"
+offset = [0.0, 0.3, 0.2]
+amplitude = [0.3, 0.3, 0.3]
+omega = [1.0, 1.0, 1.0]
+[simulation]
+t_final = 2.0
+dt = 1e-3
+""")
+    res = CliRunner().invoke(app, ["bounds", str(tmp_path / "s.toml")])
+    assert res.exit_code == 0, res.output
+    assert "bounds from the identification" in res.output
+    sc = load(tmp_path / "s.toml")
+    summary = load_summary(tmp_path / "id" / "identify.json")
+    b = data_bounds(sc.plant, sc.controller.model, summary, sc.reference, t_final=2.0)
+    urdf_bounds = estimate_bounds(sc.plant, sc.plant.nominal(), sc.reference, t_final=2.0, samples=200, rounds=1)
+    assert 0 < b.gamma < 0.2 * urdf_bounds.gamma
+    assert np.linalg.norm(summary["max_abs_identified_test"]) <= b.b0 < urdf_bounds.b0
+    # γ covers the true plant: ||I - M0 M^-1|| at random states stays below it
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        qr = rng.uniform(-1.5, 1.5, 3)
+        E = np.eye(3) - sc.controller.model.mass_matrix(qr) @ np.linalg.inv(sc.plant.mass_matrix(qr))
+        assert np.linalg.norm(E, 2) <= b.gamma

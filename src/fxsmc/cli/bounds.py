@@ -27,9 +27,18 @@ def bounds(
     reading = m0 or getattr(c, "M0", "nominal")
     sim = sc.simulation
     period = sim.get("control_period", sim.get("dt", 1e-5))
-    b = estimate_bounds(sc.plant, c.model, sc.reference, sc.disturbance, M0=reading, t0=sim.get("t0", 0.0),
-                        t_final=sim.get("t_final", 5.0), samples=samples, margin=margin, seed=seed,
-                        control_period=period, s0=getattr(c, "s0", None), k=getattr(c, "k", 1.0))
+    from ..identify.data_bounds import data_bounds, identification_of, load_summary
+
+    identified = identification_of(sc)  # [plant] nominal from fxsmc identify: bounds from its data
+    if identified is not None and reading == "nominal":
+        b = data_bounds(sc.plant, c.model, load_summary(identified), sc.reference, t0=sim.get("t0", 0.0),
+                        t_final=sim.get("t_final", 5.0), margin=margin, seed=seed)
+        say(f"bounds from the identification {identified} (held-out residuals, parameter covariance), "
+            "not from the scenario's true plant")
+    else:
+        b = estimate_bounds(sc.plant, c.model, sc.reference, sc.disturbance, M0=reading, t0=sim.get("t0", 0.0),
+                            t_final=sim.get("t_final", 5.0), samples=samples, margin=margin, seed=seed,
+                            control_period=period, s0=getattr(c, "s0", None), k=getattr(c, "k", 1.0))
     lo, hi = b.inverse_mass_eigenvalues
     rows = [
         ("eigenvalues of M^-1 (eq. 36)", f"[{lo:.4g}, {hi:.4g}] on the true plant"),

@@ -103,22 +103,7 @@ def _identify_samples(model, train, options, lower, upper, velocity, max_evaluat
     eps = options.friction_smoothing
     armature = options.armature_for(n)
     theta0 = inertial_parameters(model)
-    names = parameter_names(n)
-    lower = np.full(n, -np.pi) if lower is None else np.asarray(lower, float)
-    upper = np.full(n, np.pi) if upper is None else np.asarray(upper, float)
-    velocity = np.full(n, 2.0) if velocity is None else np.where(np.isfinite(velocity), velocity, 2.0)
-    if options.payload:
-        cols = np.r_[np.arange(10 * (n - 1), 10 * n), np.arange(10 * n, 13 * n)]
-        names = [f"payload_{p}" for p in BODY_PARAMETERS] + names[10 * n :]
-    else:
-        cols = np.arange(13 * n)
-
-    def regressor(s: Samples) -> np.ndarray:
-        return np.hstack([inertial_regressor(model, s.q, s.dq, s.ddq), friction_regressor(s.dq, eps)])[:, cols]
-
-    structure = base_parameters(regressor(Samples(np.zeros(1), *random_states(lower, upper, velocity, max(40, 8 * n),
-                                                                                options.seed), np.zeros((1, n)))),
-                                names)
+    structure, cols, names = parameter_structure(model, options, lower, upper, velocity)
     p = len(names)
     W_full = np.hstack([inertial_regressor(model, train.q, train.dq, train.ddq), friction_regressor(train.dq, eps)])
     tau = (train.tau - armature * train.ddq).reshape(-1)
@@ -217,6 +202,25 @@ def _identify_samples(model, train, options, lower, upper, velocity, max_evaluat
                           x_cov_pinv_of=structure.K.T @ (A / max(s2, 1e-300)) @ structure.K, free=Z, scale=D,
                           condition_number=cond, payload=payload, unexcited=tuple(unexcited), options=options,
                           armature=armature, stats=stats)
+
+
+def parameter_structure(model, options: IdentifyOptions, lower=None, upper=None, velocity=None):
+    """The base structure of the identified parameters x, the columns of [Y, Y_f] they take
+    (all, or with ``options.payload`` the last body's and the friction), and their names.
+    It depends only on the kinematics, so the identified URDF gives the same one."""
+    n = model.nv
+    names = parameter_names(n)
+    lower = np.full(n, -np.pi) if lower is None else np.asarray(lower, float)
+    upper = np.full(n, np.pi) if upper is None else np.asarray(upper, float)
+    velocity = np.full(n, 2.0) if velocity is None else np.where(np.isfinite(velocity), velocity, 2.0)
+    if options.payload:
+        cols = np.r_[np.arange(10 * (n - 1), 10 * n), np.arange(10 * n, 13 * n)]
+        names = [f"payload_{p}" for p in BODY_PARAMETERS] + names[10 * n :]
+    else:
+        cols = np.arange(13 * n)
+    q, dq, ddq = random_states(lower, upper, velocity, max(40, 8 * n), options.seed)
+    W = np.hstack([inertial_regressor(model, q, dq, ddq), friction_regressor(dq, options.friction_smoothing)])[:, cols]
+    return base_parameters(W, names), cols, names
 
 
 def weighted_least_squares(W: np.ndarray, tau: np.ndarray, n: int):
