@@ -90,7 +90,7 @@ def log_distance(xi: np.ndarray, J0_inv_half: np.ndarray) -> np.ndarray:
     this distance keeps the solution strictly inside the consistent set."""
     B = J0_inv_half @ U_of(xi)
     w, V = np.linalg.eigh(B @ B.T)
-    L = (V * np.log(w)) @ V.T
+    L = (V * np.log(np.maximum(w, 1e-300))) @ V.T  # w > 0 but for rounding at a near-singular body
     iu = np.triu_indices(4)
     return L[iu] * np.where(iu[0] == iu[1], 1.0, np.sqrt(2.0))
 
