@@ -24,7 +24,7 @@ def excite(
     iterations: int = typer.Option(40, help="iterations of the optimisation of the condition number"),
     seed: int = typer.Option(0, help="seed of the random start"),
 ) -> None:
-    """Write excite.csv (t, q1..qn: a [reference] type = "table" file) and excite.json into OUT."""
+    """Write an exciting trajectory: excite.csv (t, q1..qn, a table reference for fxsmc simulate) and excite.json into OUT."""
     from .._io import check_output_folder
     from ..identify.excite import ExciteOptions, excite as optimise, write_excitation
     from .identify import robot_arm

@@ -22,7 +22,6 @@ plus ``velocity_margin``, as :func:`fxsmc.model_bounds.estimate_bounds` samples 
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np

@@ -15,7 +15,6 @@ from pathlib import Path
 import numpy as np
 
 from .._io import output_set, save_figure, write_json
-from .regressor import BODY_PARAMETERS
 from .run import IdentifyResult
 from .solve import body_properties
 from .urdf import write_identified_urdf
@@ -32,7 +31,7 @@ def property_std(result: IdentifyResult) -> list[np.ndarray | None]:
     """Per identified body (all, or the payload), the standard deviations of
     [m, c (3), Ixx, Ixy, Ixz, Iyy, Iyz, Izz] (None where the data does not determine it)."""
     ident = result.identification
-    F = ident.x_cov_pinv_of
+    F = ident.information
     w, V = np.linalg.eigh(0.5 * (F + F.T))
     keep = w > w.max() * 1e-12
     Fp = (V[:, keep] / w[keep]) @ V[:, keep].T
@@ -138,4 +137,4 @@ def write_outputs(result: IdentifyResult, out: str | Path) -> Path:
     return Path(out)
 
 
-__all__ = ["FILES", "summary", "write_outputs", "residuals_figure", "property_std", "BODY_PARAMETERS"]
+__all__ = ["FILES", "summary", "write_outputs", "residuals_figure", "property_std"]

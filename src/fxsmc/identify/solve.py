@@ -11,12 +11,13 @@ r"""Identification: weighted least squares on the base parameters, then a physic
 4. Physically consistent parameters: over ξ (log-Cholesky, :mod:`.consistent`) and φ (f_v, f_c ≥ 0),
    ``scipy.optimize.least_squares`` minimises
 
-   .. math:: \|R(K x(\xi, \varphi) - \hat\beta)\|^2 + w_0 \|Z^T D^{-1}(x - x_0)\|^2 + \lambda w_0 \|D^{-1}(x - x_0)\|^2
+   .. math:: \|R(K x(\xi, \varphi) - \hat\beta)\|^2 / s^2
+             + \lambda \sum_j d(J_j(\xi_j), J_{0,j})^2 + \lambda \|\varphi\|^2
 
-   with RᵀR = W_bᵀG²W_b (the data term of step 3, exactly), Z an orthonormal basis of the
-   directions of D⁻¹x that change no fitted torque (grouped parameters, unexcited directions),
-   x_0 the URDF's values (zero payload, zero friction), D a scale per parameter kind, w_0 the data
-   term's mean curvature and λ = ``regularization``.
+   with RᵀR = W_bᵀG²W_b (the data term of step 3, exactly, as a χ²), d the affine-invariant
+   distance between pseudo-inertias (:func:`.consistent.log_distance`: a barrier at the boundary
+   of the consistent set), J_0 the URDF's bodies (a small sphere for a payload) and
+   λ = ``regularization``: it decides what the log leaves free and is negligible elsewhere.
 """
 
 from __future__ import annotations
@@ -50,9 +51,7 @@ class Identification:
     beta: np.ndarray
     beta_cov: np.ndarray
     x: np.ndarray  # the consistent parameters in the base structure's order
-    x_cov_pinv_of: np.ndarray  # the Fisher information of x (for derived standard deviations)
-    free: np.ndarray  # orthonormal basis Z of the unseen directions of D^-1 x
-    scale: np.ndarray  # D
+    information: np.ndarray  # Kᵀ cov(β̂)⁻¹ K: what the log tells about x (derived standard deviations)
     condition_number: float
     payload: np.ndarray | None  # the payload's 10 parameters on the last body, with options.payload
     unexcited: tuple[str, ...]
@@ -139,11 +138,6 @@ def _identify_samples(model, train, options, lower, upper, velocity, max_evaluat
         x0[: 10 * n] = theta0
     D = _scales(theta0, n, nbody, options.payload)
     KD = structure.K * D[None, :]
-    F = KD.T @ A @ KD  # curvature of the data term in D^-1 x
-    w0 = max(np.trace(F) / p, 1e-300)
-    s, Vt = np.linalg.svd(R @ KD, full_matrices=True)[1:]
-    rank = int(np.sum(s > s.max() * 1e-9)) if s.size else 0
-    Z = Vt[rank:].T  # unseen directions of D^-1 x
     lam = options.regularization
 
     x_ls = x0 + D * np.linalg.lstsq(R @ KD, R @ (beta - structure.K @ x0), rcond=None)[0]
@@ -157,9 +151,9 @@ def _identify_samples(model, train, options, lower, upper, velocity, max_evaluat
         dxdz = block_diag(*[Jac for _, Jac in parts], np.eye(p - 10 * nbody))
         return x, dxdz
 
-    # data term, linear in x, as a chi-square (divided by the weighted residual variance s2); the pull toward the URDF: the Riemannian distance of each body's
-    # pseudo-inertia to the URDF's (a barrier at the boundary of the consistent set), and a
-    # scaled Euclidean one for friction
+    # the data term, linear in x, as a chi-square (divided by s2); the pull toward the URDF: the
+    # Riemannian distance of each body's pseudo-inertia to the URDF's, and a scaled Euclidean one
+    # for friction
     Rs = R / np.sqrt(max(s2, 1e-300))
     M, c = Rs @ structure.K, Rs @ beta
     J0h = [inverse_sqrt(pseudo_inertia(_prior_body(x0, x_ls, j, options.payload))) for j in range(nbody)]
@@ -199,7 +193,7 @@ def _identify_samples(model, train, options, lower, upper, velocity, max_evaluat
     stats = dict(sigma=sigma.tolist(), weighted_residual_variance=s2, optimizer=dict(status=int(sol.status),
                  evaluations=int(sol.nfev), cost=float(sol.cost)), dead=dead)
     return Identification(theta=theta, phi=phi, theta_urdf=theta0, base=structure, beta=beta, beta_cov=beta_cov, x=x,
-                          x_cov_pinv_of=structure.K.T @ (A / max(s2, 1e-300)) @ structure.K, free=Z, scale=D,
+                          information=structure.K.T @ (A / max(s2, 1e-300)) @ structure.K,
                           condition_number=cond, payload=payload, unexcited=tuple(unexcited), options=options,
                           armature=armature, stats=stats)
 
