@@ -145,3 +145,25 @@ def test_identified_urdf_round_trips_through_pinocchio(tmp_path, urdf, arm, plan
 def _limits(arm):
     lo, hi = arm.position_limits
     return dict(lower=lo, upper=hi, velocity=arm.velocity_limits)
+
+
+def test_panda_payload_urdf_round_trip_with_locked_fingers(tmp_path):
+    """The Panda's last body merges link 7, the hand and the two locked fingers: the written URDF,
+    loaded with the same fingers locked, has exactly the identified bodies."""
+    from fxsmc.identify.urdf import write_identified_urdf
+
+    arm = RobotArm.example("panda")
+    plant = RobotArm.example("panda", payload_mass=1.5, payload_com=(0.0, 0.0, 0.1))
+    t = np.arange(0.0, 3.0, 2e-3)
+    q, dq, ddq = trajectory(t, 7, seed=4, amplitude=0.6)
+    q = q + np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8])
+    model = plant.pinocchio_model()
+    data = model.createData()
+    s = Samples(t, q, dq, ddq, np.array([pin.rnea(model, data, *x) for x in zip(q, dq, ddq)]))
+    ident = identify_samples(arm.model, s, IdentifyOptions(payload=True), **_limits(arm))
+    assert ident.payload[0] == pytest.approx(1.5, rel=1e-6)
+    assert np.allclose(ident.payload[1:4] / ident.payload[0], [0.0, 0.0, 0.1], atol=1e-6)
+    path = write_identified_urdf(arm.urdf, dict(arm.locked_joints), ident.theta, tmp_path / "identified.urdf")
+    again = RobotArm.from_urdf(path, locked_joints=dict(arm.locked_joints))
+    assert np.allclose(inertial_parameters(again.model), ident.theta, rtol=1e-9, atol=1e-9)
+    assert np.allclose(inertial_parameters(again.model), inertial_parameters(plant.pinocchio_model()), atol=1e-5)
