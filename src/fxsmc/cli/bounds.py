@@ -30,7 +30,8 @@ def bounds(
     from ..identify.data_bounds import data_bounds, identification_of, load_summary
 
     identified = identification_of(sc)  # [plant] nominal from fxsmc identify: bounds from its data
-    if identified is not None and reading == "nominal":
+    from_data = identified is not None and reading == "nominal"
+    if from_data:
         b = data_bounds(sc.plant, c.model, load_summary(identified), sc.reference, t0=sim.get("t0", 0.0),
                         t_final=sim.get("t_final", 5.0), margin=margin, seed=seed)
         say(f"bounds from the identification {identified} (held-out residuals, parameter covariance), "
@@ -41,13 +42,18 @@ def bounds(
                             control_period=period, s0=getattr(c, "s0", None), k=getattr(c, "k", 1.0))
     lo, hi = b.inverse_mass_eigenvalues
     rows = [
-        ("eigenvalues of M^-1 (eq. 36)", f"[{lo:.4g}, {hi:.4g}] on the true plant"),
+        ("eigenvalues of M^-1 (eq. 36)", f"[{lo:.4g}, {hi:.4g}] on the {'identified model' if from_data else 'true plant'}"),
         ("max ||I - M0 M^-1|| (eq. 42)", f"{b.E_norm_max:.4g} ({b.M0} M0)"),
         ("gamma (eq. 35), needs >= eq. 42", f"{b.gamma:.4g} from m1 = {b.m1:.4g}, m2 = {b.m2:.4g}"),
         ("b0 + b1||q|| + b2||dq||^2 >= ||r|| (eq. 38)", f"b0 = {b.b0:.4g}, b1 = {b.b1:.4g}, b2 = {b.b2:.4g}"),
-        ("held-out check", f"{b.held_out['gamma_violations']} + {b.held_out['b_violations']} violations "
-                           f"on {b.held_out['states']} states"),
     ]
+    if from_data:
+        rows.append(("b0 = (1 + margin)(residual + sampled r)", f"residual {b.held_out['residual_bound']:.4g} (held out), "
+                                                                f"r {b.held_out['parametric_r_max']:.4g} "
+                                                                f"({b.held_out['draws']} parameter draws)"))
+    else:
+        rows.append(("held-out check", f"{b.held_out['gamma_violations']} + {b.held_out['b_violations']} violations "
+                                       f"on {b.held_out['states']} states"))
     if b.discrete_gain is not None:
         rows.append(("u/s0 λmax(M^-1) T_c (want < 2)", f"{b.discrete_gain:.3g}"))
     for name, value in rows:
