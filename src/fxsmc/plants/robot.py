@@ -39,6 +39,8 @@ EXAMPLES: dict[str, tuple[str, tuple[str, ...]]] = {
 _UNBOUNDED = {"JointModelRUBX": "RX", "JointModelRUBY": "RY", "JointModelRUBZ": "RZ",
               "JointModelRevoluteUnboundedUnaligned": "RevoluteUnaligned"}
 _BIG = 1e300  # Pinocchio writes "no limit" as the largest double
+#: how the compiled loop evaluates a robot (RobotArm.dynamics)
+DYNAMICS = ("straight", "generic")
 
 
 def _pinocchio():
@@ -168,6 +170,12 @@ class RobotArm(Plant):
       τ_f,i = fv q̇_i + fc tanh(q̇_i / ``friction_smoothing``), a smooth Coulomb term that reaches
       76 % of fc at |q̇| = eps (rad/s) and 99.9 % at 4 eps.
 
+    ``dynamics`` is how the compiled loop evaluates the model: ``"straight"`` (the default) runs
+    this robot's own straight-line CRBA and RNEA (:mod:`fxsmc.plants.straight_kernels`, generated
+    and compiled once per robot, cached on disk) through the plant function pointer of
+    :mod:`fxsmc.plugins`, q̈ by Cholesky; ``"generic"`` runs the generic kernels of
+    :mod:`fxsmc.plants.rigid_body` (q̈ by ABA), which also serve a model too large to unroll.
+
     Build it with :meth:`from_urdf` or :meth:`example`; :meth:`nominal` drops the uncertainty.
     """
 
@@ -181,6 +189,7 @@ class RobotArm(Plant):
     friction_viscous: Any = 0.0
     friction_coulomb: Any = 0.0
     friction_smoothing: float = 1e-2
+    dynamics: str = "straight"
 
     kind: ClassVar[int] = ROBOT
 
@@ -199,6 +208,8 @@ class RobotArm(Plant):
             raise ParameterError(f"payload_com must be 3 finite numbers (m, in the frame of the last arm joint), got {self.payload_com!r}")
         check_greater("mass_scale", self.mass_scale, 0.0, "link masses and inertias times the factor")
         check_greater("friction_smoothing", self.friction_smoothing, 0.0, "eps of fc tanh(q̇/eps)")
+        if self.dynamics not in DYNAMICS:
+            raise ParameterError(f"dynamics must be one of {', '.join(repr(d) for d in DYNAMICS)}, got {self.dynamics!r}")
         arm = np.asarray(model.armature, dtype=float)
         if np.any(arm < 0) or not np.all(np.isfinite(arm)):
             raise ParameterError(f"armature must be finite and >= 0 (kg m^2), got {arm.tolist()}")
@@ -221,7 +232,7 @@ class RobotArm(Plant):
     @classmethod
     def from_urdf(cls, path, locked_joints=(), armature=0.0, payload_mass: float = 0.0, payload_com=(0.0, 0.0, 0.0),
                   mass_scale: float = 1.0, friction_viscous=0.0, friction_coulomb=0.0,
-                  friction_smoothing: float = 1e-2, name: str | None = None) -> "RobotArm":
+                  friction_smoothing: float = 1e-2, name: str | None = None, dynamics: str = "straight") -> "RobotArm":
         """An arm from a URDF file; ``locked_joints`` are names (fixed at 0) or name -> value."""
         model = load_urdf(path)
         model, pairs = lock_joints(model, locked_joints)
@@ -232,7 +243,7 @@ class RobotArm(Plant):
         return cls(model=model, name=name or os.path.splitext(os.path.basename(os.fspath(path)))[0], urdf=os.path.abspath(path),
                    locked_joints=pairs, payload_mass=payload_mass, payload_com=payload_com,
                    mass_scale=mass_scale, friction_viscous=friction_viscous, friction_coulomb=friction_coulomb,
-                   friction_smoothing=friction_smoothing)
+                   friction_smoothing=friction_smoothing, dynamics=dynamics)
 
     @classmethod
     def example(cls, name: str, **options) -> "RobotArm":
@@ -282,6 +293,28 @@ class RobotArm(Plant):
 
     def params(self) -> np.ndarray:
         return self._par
+
+    def straight_kernels(self):
+        """This robot's straight-line kernels (:class:`~fxsmc.plants.straight_kernels.StraightKernels`),
+        or None where they do not apply (``dynamics = "generic"``, a model too large to unroll,
+        ``FXSMC_STRAIGHT=off``). Generated and compiled on first use, then cached on disk."""
+        if self.dynamics != "straight":
+            return None
+        from .straight_kernels import straight_kernels
+
+        return straight_kernels(self._par)
+
+    def compiled(self):
+        """The plant as the compiled loop takes it: this robot's straight-line terms through the
+        plant function pointer (as a user's plant, :mod:`fxsmc.plugins`: the loop is not
+        recompiled per robot), else the generic kernels."""
+        kernels = self.straight_kernels()
+        if kernels is None:
+            return super().compiled()
+        from .._kinds import PLANT_USER
+        from ._dispatch import PlantData
+
+        return PlantData(PLANT_USER, self._par, kernels.terms_function)
 
     # --- dynamics (the compiled kernels) --------------------------------------------------------
     def workspace_size(self) -> int:
@@ -339,4 +372,4 @@ class RobotArm(Plant):
         return float(ev_lo), float(ev_hi)
 
 
-__all__ = ["RobotArm", "ROBOT", "EXAMPLES", "load_urdf", "lock_joints", "canonical_model", "example_urdf"]
+__all__ = ["RobotArm", "ROBOT", "DYNAMICS", "EXAMPLES", "load_urdf", "lock_joints", "canonical_model", "example_urdf"]
