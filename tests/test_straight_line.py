@@ -1,0 +1,219 @@
+"""The straight-line kernels of one robot (plants/straight_line.py, printed as C and as Python for
+Numba) against Pinocchio at 1e-10, against the generic kernels (friction, which Pinocchio has
+not), in the compiled closed loop and in a batch over payloads, and their disk cache."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+pin = pytest.importorskip("pinocchio")
+pytest.importorskip("example_robot_data")
+
+from fxsmc import FCFSMC, PDGravity, simulate, simulate_batch  # noqa: E402
+from fxsmc.plants import straight_kernels as sk  # noqa: E402
+from fxsmc.plants.rigid_body import robot_forward, robot_inverse, robot_terms, robot_workspace_size  # noqa: E402
+from fxsmc.plants.robot import EXAMPLES, RobotArm  # noqa: E402
+from fxsmc.references import sine_reference  # noqa: E402
+
+TOL = 1e-10
+UNCERTAIN = dict(armature=0.1, payload_mass=1.5, payload_com=(0.01, -0.02, 0.1), mass_scale=1.2)
+HAS_CC = sk.c_compiler() is not None
+needs_cc = pytest.mark.skipif(not HAS_CC, reason="the 'c' backend needs a C compiler")
+
+
+@pytest.fixture(autouse=True)
+def _own_cache(tmp_path_factory, monkeypatch):
+    """Generated kernels in a folder of this test session (the Numba machine code too)."""
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "numba"))
+
+
+def rel(x, y):
+    return np.max(np.abs(x - y)) / max(np.max(np.abs(y)), 1e-300)
+
+
+def states(robot, count, seed):
+    rng = np.random.default_rng(seed)
+    lo, hi = robot.position_limits
+    for _ in range(count):
+        q = rng.uniform(np.where(np.isfinite(lo), lo, -np.pi), np.where(np.isfinite(hi), hi, np.pi))
+        yield q, rng.normal(0, 2, robot.n), rng.normal(0, 3, robot.n), rng.normal(0, 20, robot.n)
+
+
+def check_against_pinocchio(robot, kernels, count=20):
+    model = robot.pinocchio_model()
+    data = model.createData()
+    par, n = robot.params(), robot.n
+    work = np.zeros(robot_workspace_size(n))
+    for q, dq, ddq, tau in states(robot, count, n):
+        M, cq, g = np.full((n, n), np.nan), np.full(n, np.nan), np.full(n, np.nan)
+        kernels.terms(par, q, dq, M, cq, g, work)
+        M_pin = pin.crba(model, data, q).copy()
+        assert rel(M, np.triu(M_pin) + np.triu(M_pin, 1).T) < TOL
+        assert rel(cq + g, pin.nonLinearEffects(model, data, q, dq)) < TOL
+        assert rel(g, pin.computeGeneralizedGravity(model, data, q)) < TOL
+        g_alone = np.full(n, np.nan)
+        kernels.gravity(par, q, g_alone, work)
+        assert rel(g_alone, g) < TOL
+        out = np.full(n, np.nan)
+        kernels.inverse(par, q, dq, ddq, out, work)
+        assert rel(out, pin.rnea(model, data, q, dq, ddq)) < TOL
+        out = np.full(n, np.nan)
+        assert kernels.forward(par, q, dq, tau, out, work)
+        assert rel(out, pin.aba(model, data, q, dq, tau)) < TOL
+
+
+@needs_cc
+@pytest.mark.parametrize("uncertain", [False, True], ids=["urdf", "uncertain"])
+@pytest.mark.parametrize("name", EXAMPLES)
+def test_c_kernels_agree_with_pinocchio(name, uncertain):
+    robot = RobotArm.example(name, **(UNCERTAIN if uncertain else {}))
+    kernels = sk.straight_kernels(robot.params(), "c")
+    assert kernels is not None and kernels.backend == "c"
+    check_against_pinocchio(robot, kernels)
+
+
+@needs_cc
+def test_tree_with_prismatic_joints():
+    """The Panda with its fingers free: 9 joints, two prismatic ones on the same parent."""
+    robot = RobotArm.example("panda", locked_joints=(), **UNCERTAIN)
+    check_against_pinocchio(robot, sk.straight_kernels(robot.params(), "c"))
+
+
+@pytest.mark.parametrize("name", ["double_pendulum", "ur5"])
+def test_numba_kernels_agree_with_pinocchio(name):
+    """The Python printer of the same graphs (compiled by Numba; slower to compile, so two robots)."""
+    robot = RobotArm.example(name, **UNCERTAIN)
+    kernels = sk.straight_kernels(robot.params(), "numba")
+    assert kernels.backend == "numba"
+    check_against_pinocchio(robot, kernels, count=10)
+
+
+@pytest.mark.parametrize("backend", [pytest.param("c", marks=needs_cc), "ur5-numba"])
+def test_friction_agrees_with_the_generic_kernels(backend):
+    name, backend = ("ur5", "numba") if backend == "ur5-numba" else ("panda", "c")
+    robot = RobotArm.example(name, friction_viscous=[0.5 * (i + 1) for i in range(6 if name == "ur5" else 7)],
+                             friction_coulomb=2.0, friction_smoothing=0.05, **UNCERTAIN)
+    kernels = sk.straight_kernels(robot.params(), backend)
+    par, n = robot.params(), robot.n
+    work = np.zeros(robot_workspace_size(n))
+    for q, dq, ddq, tau in states(robot, 10, 3):
+        got, want = [np.empty((n, n)), np.empty(n), np.empty(n)], [np.empty((n, n)), np.empty(n), np.empty(n)]
+        kernels.terms(par, q, dq, *got, work)
+        robot_terms(par, q, dq, *want, work)
+        for a, b in zip(got, want):
+            assert rel(a, b) < TOL
+        a, b = np.empty(n), np.empty(n)
+        kernels.inverse(par, q, dq, ddq, a, work)
+        robot_inverse(par, q, dq, ddq, b, work)
+        assert rel(a, b) < TOL
+        assert kernels.forward(par, q, dq, tau, a, work) and robot_forward(par, q, dq, tau, b, work)
+        assert rel(a, b) < TOL
+
+
+def test_structure_folds_kinematics_and_reads_inertia():
+    """One kernel per structure: the nominal model, its true plant and every payload share it;
+    a changed joint placement or gravity is another robot."""
+    panda = RobotArm.example("panda", friction_viscous=0.3, **UNCERTAIN)
+    key = sk.structure_hash(panda.params())
+    assert sk.structure_hash(panda.nominal().params()) == key
+    assert sk.structure_hash(dataclasses.replace(panda, payload_mass=3.0, mass_scale=0.7).params()) == key
+    moved = panda.params().copy()
+    moved[sk.HEADER_SIZE + 2 * sk.JOINT_STRIDE + sk.J_TRANS] += 1e-3
+    assert sk.structure_hash(moved) != key
+    heavier = panda.params().copy()
+    heavier[sk.H_GRAVITY + 2] = -9.8
+    assert sk.structure_hash(heavier) != key
+    # and the generated code has no zero products: every operand of a product is a name or a
+    # number other than 0, 1, -1
+    graph = sk.KERNELS["forward"][1](sk.Arm(panda.params(), inertia_from_par=True))
+    for _, op, args in graph.live():
+        if op == "*":
+            assert all(isinstance(a, str) or a not in (0.0, 1.0, -1.0) for a in args)
+
+
+@needs_cc
+def test_generated_files_are_cached_by_structure(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(sk, "_LOADED", {})
+    robot = RobotArm.example("ur3")
+    first = sk.straight_kernels(robot.params(), "c")
+    key = sk.structure_hash(robot.params())
+    files = sorted(p.name for p in (tmp_path / "fxsmc_straight").iterdir())
+    assert files == [f"robot_{key}.c", f"robot_{key}.so"]
+    assert sk.straight_kernels(robot.nominal().params(), "c") is first  # same structure, same kernels
+    monkeypatch.setattr(sk, "_LOADED", {})
+    stamp = (tmp_path / "fxsmc_straight" / f"robot_{key}.so").stat().st_mtime_ns
+    again = sk.straight_kernels(robot.params(), "c")  # a new process: the library is read, not rebuilt
+    assert again is not first and (tmp_path / "fxsmc_straight" / f"robot_{key}.so").stat().st_mtime_ns == stamp
+
+
+def test_too_large_a_model_keeps_the_generic_kernels(tmp_path, monkeypatch):
+    from fxsmc._kinds import PLANT_ROBOT, PLANT_USER
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))  # nothing generated yet
+    monkeypatch.setattr(sk, "_LOADED", {})
+    monkeypatch.setattr(sk, "MAX_NODES", 100)
+    robot = RobotArm.example("ur3")
+    assert robot.straight_kernels() is None and robot.compiled().kind == PLANT_ROBOT
+    assert not any(tmp_path.rglob("robot_*"))
+    monkeypatch.setattr(sk, "MAX_NODES", 40_000)
+    assert dataclasses.replace(robot, dynamics="generic").compiled().kind == PLANT_ROBOT
+    monkeypatch.setenv("FXSMC_STRAIGHT", "off")
+    assert robot.compiled().kind == PLANT_ROBOT
+    monkeypatch.delenv("FXSMC_STRAIGHT")
+    monkeypatch.setattr(sk, "_LOADED", {})
+    assert RobotArm.example("double_pendulum").compiled().kind == PLANT_USER
+
+
+def test_bad_dynamics_option_is_refused():
+    from fxsmc._validation import ParameterError
+
+    with pytest.raises(ParameterError, match="dynamics must be one of 'straight', 'generic'"):
+        RobotArm.example("ur3", dynamics="fast")
+
+
+Q0 = [0.2, -0.45, 0.1, -2.0, -0.2, 2.15, 0.7]
+REFERENCE = sine_reference([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8], [0.3, 0.2, 0.3, 0.2, 0.3, 0.2, 0.3],
+                           [1.0, 0.8, 1.2, 0.9, 1.1, 0.7, 1.3], [0.0] * 7)
+
+
+def _panda_and_law(dynamics):
+    panda = RobotArm.example("panda", armature=0.1, payload_mass=1.5, payload_com=(0.0, 0.0, 0.1),
+                             friction_viscous=0.2, friction_coulomb=0.1, dynamics=dynamics)
+    return panda, FCFSMC(model=panda.nominal(), b0=15.0, m1=0.9, m2=1.1)
+
+
+@pytest.mark.parametrize("law", ["fcfsmc", "pd-gravity"])
+def test_closed_loop_agrees_with_the_generic_kernels(law):
+    """The same run on the Panda with both paths: the straight-line terms and a Cholesky solve
+    against the generic kernels' ABA, over 3000 RK4 steps. States agree to rounding; so do the
+    torques of PD + gravity, while FCFSMC's fractional powers of e (eq. 30) amplify rounding near
+    e = 0 into its torque (measured: 2e-2 N m at the largest), so its run is compared by metrics."""
+    runs = {}
+    for dynamics in ("straight", "generic"):
+        panda, fcfsmc = _panda_and_law(dynamics)
+        controller = fcfsmc if law == "fcfsmc" else PDGravity(model=panda.nominal(), kp=400.0, kd=40.0)
+        runs[dynamics] = simulate(panda, controller, REFERENCE, q0=Q0, t_final=0.3, dt=1e-4, integrator="rk4")
+    a, b = runs["straight"], runs["generic"]
+    assert a.status == b.status == "ok"
+    assert np.abs(a.q - b.q).max() < 1e-8
+    assert np.abs(a.e[-1]).max() < np.abs(a.e[0]).max()  # and the law acts
+    if law == "pd-gravity":
+        assert np.abs(a.tau - b.tau).max() < 1e-7
+    else:
+        assert np.allclose(a.metrics.mae, b.metrics.mae, rtol=1e-7)
+        assert np.allclose(a.metrics.energy_integral, b.metrics.energy_integral, rtol=1e-6)
+
+
+def test_batch_over_payloads_reads_the_inertia_of_each_run():
+    panda, law = _panda_and_law("straight")
+    generic, _ = _panda_and_law("generic")
+    pars = np.stack([dataclasses.replace(panda, payload_mass=m).params() for m in (0.0, 1.5, 4.0)])
+    q0s = np.tile(Q0, (3, 1))
+    a = simulate_batch(panda, law, REFERENCE, q0s=q0s, t_final=0.1, dt=1e-4, plant_params=pars)
+    b = simulate_batch(generic, dataclasses.replace(law, model=generic.nominal()), REFERENCE, q0s=q0s, t_final=0.1,
+                       dt=1e-4, plant_params=pars)
+    assert np.allclose(a.mae, b.mae, rtol=1e-8, atol=0)
+    assert np.allclose(a.torque_max, b.torque_max, rtol=1e-8, atol=1e-12)
+    assert not np.allclose(a.mae[0], a.mae[2], rtol=1e-3)  # the payloads did change the runs
