@@ -26,6 +26,12 @@ random states. For the nominal M0 reading, m1 and m2 enter the law only through 
 the printed m1, m2 are chosen to give the measured γ with its margin, and the eigenvalue range
 of M^-1 (eq. 36) is reported beside them.
 
+Evaluation: the models' terms come from their compiled kernels (a robot's straight-line ones)
+through one allocation-free call per state, and everything else is done on stacks of states
+(inverses, products, norms, eigenvalues) in NumPy; BLAS and LAPACK run on one thread here: their
+7 x 7 problems and L-BFGS-B's are far too small for threads, and with threads on the shared
+2-core machine the Panda's 2000-sample estimate took 25.8 s instead of 1.3 s (measured).
+
 The discrete boundary-layer gain u / s0 · λmax(M^-1) · T_c (T_c the control period) measures
 how far τ2 = -u s/(‖s‖ + s0) moves the state in one held period inside the layer; above about 2
 the sampled loop oscillates (measured on the Panda), so it is reported with a warning.
@@ -99,6 +105,42 @@ def estimate_bounds(plant: Plant, model: Plant, reference, disturbance=None, *, 
     control_period, s0, k : for the discrete boundary-layer gain (skipped when not given).
     rounds, local_searches : rounds of local maximisation of the violation and searches per round.
     """
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):
+        return _estimate(plant, model, reference, disturbance, M0, t0, t_final, velocity_margin, samples, margin, seed,
+                         control_period, s0, k, rounds, local_searches)
+
+
+class _Terms:
+    """M, C q̇ + τ_f and G of a model at many states: one compiled call per state into stacks."""
+
+    def __init__(self, plant: Plant):
+        self.n, self.fn = plant.n, plant.terms_function()
+        self.work = np.zeros(max(plant.workspace_size(), 1))
+
+    @staticmethod
+    def single(plant: Plant):
+        """``f(q, dq) -> (M, cq, g)`` for one state (fresh arrays: callers keep them)."""
+        n, fn, work = plant.n, plant.terms_function(), np.zeros(max(plant.workspace_size(), 1))
+
+        def terms(q, dq):
+            M, cq, g = np.empty((n, n)), np.empty(n), np.empty(n)
+            fn(np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(dq, dtype=float), M, cq, g, work)
+            return M, cq, g
+        return terms
+
+    def many(self, q, dq):
+        k, n = q.shape[0], self.n
+        M, cq, g = np.empty((k, n, n)), np.empty((k, n)), np.empty((k, n))
+        q, dq = np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(dq, dtype=float)
+        for i in range(k):
+            self.fn(q[i], dq[i], M[i], cq[i], g[i], self.work)
+        return M, cq, g
+
+
+def _estimate(plant, model, reference, disturbance, M0, t0, t_final, velocity_margin, samples, margin, seed,
+              control_period, s0, k, rounds, local_searches):
     from scipy.optimize import linprog, minimize
 
     if M0 not in ("nominal", "scalar"):
@@ -122,25 +164,38 @@ def estimate_bounds(plant: Plant, model: Plant, reference, disturbance=None, *, 
         return q, dq, td
 
     q, dq, td = draw(samples)
+    true_terms, nominal_terms = _Terms(plant), _Terms(model)
     # eq. (36) on the true plant: the eigenvalue range of M^-1 over the sampled positions
-    lam = np.array([np.linalg.eigvalsh(np.linalg.inv(plant.mass_matrix(qi)))[[0, -1]] for qi in q])
+    lam = np.linalg.eigvalsh(np.linalg.inv(true_terms.many(q, np.zeros_like(q))[0]))[:, [0, -1]]
     m1_plant, m2_plant = float(lam[:, 0].min()), float(lam[:, 1].max())
     if M0 == "scalar":  # eq. (41) with the eigenvalue range widened by the margin
         m1s, m2s = m1_plant / (1 + margin), m2_plant * (1 + margin)
         scalar = 2.0 / (m1s + m2s)
 
-    def point(qi, dqi, tdi):
-        """E = I - M0 M^-1 (eq. 40) and the τ-free part r of ρ at one state."""
-        M, cq, g = plant.terms(qi, dqi)
-        M0q, cq0, g0 = model.terms(qi, dqi)
+    def points(qs, dqs, tds):
+        """E = I - M0 M^-1 (eq. 40) and the τ-free part r of ρ at states (stacks)."""
+        M, cq, g = true_terms.many(qs, dqs)
+        M0q, cq0, g0 = nominal_terms.many(qs, dqs)
         if M0 == "scalar":
-            M0q = scalar * np.eye(n)
+            M0q = np.broadcast_to(scalar * np.eye(n), M.shape)
         E = np.eye(n) - M0q @ np.linalg.inv(M)
+        return E, -(E @ (tds - cq - g)[:, :, None])[:, :, 0] + tds - (cq - cq0) - (g - g0)
+
+    one = [_Terms.single(p) for p in (plant, model)]
+    eye = np.eye(n)
+
+    def point(qi, dqi, tdi):
+        """The same at one state, without the stacks' overhead (the local searches' inner loop)."""
+        M, cq, g = one[0](qi, dqi)
+        M0q, cq0, g0 = one[1](qi, dqi)
+        if M0 == "scalar":
+            M0q = scalar * eye
+        E = eye - M0q @ np.linalg.inv(M)
         return E, -E @ (tdi - cq - g) + tdi - (cq - cq0) - (g - g0)
 
-    pts = [point(q[i], dq[i], td[i]) for i in range(samples)]
-    e_norms = np.array([np.linalg.norm(E, 2) for E, _ in pts])
-    r_norms = np.array([np.linalg.norm(r) for _, r in pts])
+    E_all, r_all = points(q, dq, td)
+    e_norms = np.linalg.norm(E_all, 2, axis=(1, 2))
+    r_norms = np.linalg.norm(r_all, axis=1)
     feats = np.column_stack([np.ones(samples), np.linalg.norm(q, axis=1), np.sum(dq**2, axis=1)])
 
     def fit(features, targets):
@@ -192,11 +247,9 @@ def estimate_bounds(plant: Plant, model: Plant, reference, disturbance=None, *, 
         m1_law, m2_law = 1.0 - gamma, 1.0 + gamma  # gives gamma through eq. (35)
     # held-out check of both bounds
     q, dq, td = draw(samples)
-    viol_r = viol_e = 0
-    for i in range(samples):
-        E, r = point(q[i], dq[i], td[i])
-        viol_e += np.linalg.norm(E, 2) > gamma
-        viol_r += np.linalg.norm(r) >= b[0] + b[1] * np.linalg.norm(q[i]) + b[2] * dq[i] @ dq[i]
+    E_all, r_all = points(q, dq, td)
+    viol_e = np.sum(np.linalg.norm(E_all, 2, axis=(1, 2)) > gamma)
+    viol_r = np.sum(np.linalg.norm(r_all, axis=1) >= b[0] + b[1] * np.linalg.norm(q, axis=1) + b[2] * np.sum(dq * dq, axis=1))
     held = dict(states=samples, gamma_violations=int(viol_e), b_violations=int(viol_r))
     if viol_e or viol_r:
         warnings.append(f"on {samples} held-out states the bounds fail {viol_e} (gamma) and {viol_r} (b) times: "

@@ -304,6 +304,15 @@ class RobotArm(Plant):
 
         return straight_kernels(self._par)
 
+    def terms_function(self):
+        """``f(q, dq, M, cq, g, work)`` by the straight-line terms where they apply (the real-time
+        controller and ``fxsmc bounds`` call it per state), else by the generic kernel."""
+        kernels = self.straight_kernels()
+        if kernels is None:
+            return super().terms_function()
+        par, fn = self._par, kernels.terms
+        return lambda q, dq, M, cq, g, work: fn(par, q, dq, M, cq, g, work)
+
     def compiled(self):
         """The plant as the compiled loop takes it: this robot's straight-line terms through the
         plant function pointer (as a user's plant, :mod:`fxsmc.plugins`: the loop is not
