@@ -1,17 +1,19 @@
-"""The Panda (example-robot-data, 7 joints, fingers locked) in fxsmc's generic compiled kernels
-against Pinocchio's C++ called from Python; all numbers measured in this run.
+"""The Panda (example-robot-data, 7 joints, fingers locked): the rows of issue #19, each against
+its baseline measured in this run.
 
-1. per call: ABA, RNEA, CRBA (and M + C q̇ + G in one call) inside a Numba loop, and called
-   from Python; Pinocchio's ``aba``, ``rnea``, ``crba``, ``nonLinearEffects`` from Python, and a
-   trivial Pinocchio call (``neutral``) to show the Python-call overhead;
-2. a short closed loop (RK4, dt = 1e-5, the law evaluated every step with the nominal model's
-   M0, C0 q̇, G0 as FCFSMC's τ0 and τ1 need them, a 1.5 kg payload and armature 0.1 on the true
-   plant): Pinocchio called from Python at every RK4 stage vs the kernels in a Numba loop, and
-   MuJoCo stepping the same plant for comparison;
-3. first-call compile time of the kernels in a fresh process with an empty NUMBA_CACHE_DIR,
-   then with the cache warm, and the first call for a second robot (UR5) after the Panda.
+1. per call: ABA, RNEA, CRBA, M + C q̇ + G inside a Numba loop, by the generic kernels and by the
+   robot's straight-line kernels (plants/straight_kernels.py: the C backend, compiled once and
+   called through ctypes, and the Numba backend), against Pinocchio's C++ from Python less the
+   cost of a trivial Pinocchio call;
+2. FCFSMC, RK4 at dt = 1e-5, projected to a 5 s run: ``fxsmc.simulate`` with the straight-line
+   dynamics and with the generic ones, a Python loop over Pinocchio's ABA, and MuJoCo;
+3. a hand-written Numba RK4 loop over the generic kernels (what the loop costs without fxsmc's
+   loop around it);
+4. a first FCFSMC run in a fresh process with an empty NUMBA_CACHE_DIR, straight-line and
+   generic (FXSMC_STRAIGHT=off), and again with the cache warm; a second robot afterwards;
+5. ``fxsmc bounds`` on the Panda (2000 samples), straight-line and generic.
 
-    python benchmarks/bench_robot.py            # about a minute on 2 cores
+    python benchmarks/bench_robot.py            # about three minutes on 2 cores
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import numpy as np
 import numba
 import pinocchio as pin
 
+from fxsmc.plants import straight_kernels
 from fxsmc.plants.rigid_body import robot_forward, robot_inverse, robot_mass_matrix, robot_terms, robot_workspace_size
 from fxsmc.plants.robot import RobotArm
 
@@ -80,6 +83,27 @@ def _loop_terms(par, q, dq, M, cq, g, work, count):
     for _ in range(count):
         q[0] += 1e-12
         robot_terms(par, q, dq, M, cq, g, work)
+
+
+@numba.njit
+def _loop_forward(fn, par, q, dq, f, ddq, work, count):
+    for _ in range(count):
+        q[0] += 1e-12
+        fn(par, q, dq, f, ddq, work)
+
+
+@numba.njit
+def _loop_inverse(fn, par, q, dq, ddq, tau, work, count):
+    for _ in range(count):
+        q[0] += 1e-12
+        fn(par, q, dq, ddq, tau, work)
+
+
+@numba.njit
+def _loop_kernel_terms(fn, par, q, dq, M, cq, g, work, count):
+    for _ in range(count):
+        q[0] += 1e-12
+        fn(par, q, dq, M, cq, g, work)
 
 
 def in_numba(loop, *args, count=200000) -> float:
@@ -195,45 +219,70 @@ def pinocchio_fcfsmc_loop(true, law, reference, q, dq, steps, dt):
     return q, dq
 
 
-def fcfsmc_engines(robot, q0, steps) -> None:
-    """FCFSMC on the Panda: fxsmc.simulate (the compiled engine), the same loop with Pinocchio
-    from Python, and MuJoCo integrating the plant (fxsmc.engines.mujoco)."""
+def fcfsmc_engines(robot, q0, steps) -> dict:
+    """FCFSMC on the Panda: fxsmc.simulate with the straight-line and the generic dynamics, the
+    same loop with Pinocchio from Python, and MuJoCo integrating the plant (fxsmc.engines.mujoco)."""
+    import dataclasses
+
     from fxsmc import FCFSMC, simulate
     from fxsmc.engines.mujoco import simulate_mujoco
     from fxsmc.references import sine_reference
 
     ref = sine_reference([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8], [0.3, 0.2, 0.3, 0.2, 0.3, 0.2, 0.3],
                          [1.0, 0.8, 1.2, 0.9, 1.1, 0.7, 1.3])
-    law = FCFSMC(model=robot.nominal(), b0=15.0, m1=0.9, m2=1.1)
     t_final = steps * DT
-    kw = dict(q0=q0, t_final=t_final, dt=DT)
-    simulate(robot, law, ref, q0=q0, t_final=10 * DT, dt=DT)  # compile
-    t_sim, r = best_of(lambda: simulate(robot, law, ref, keep_every=steps, **kw), 3)
+    kw = dict(q0=q0, t_final=t_final, dt=DT)  # RK4, the default of both
+    times, finals = {}, {}
+    for dynamics in ("straight", "generic"):
+        plant = dataclasses.replace(robot, dynamics=dynamics)
+        law = FCFSMC(model=plant.nominal(), b0=15.0, m1=0.9, m2=1.1)
+        simulate(plant, law, ref, q0=q0, t_final=10 * DT, dt=DT)  # compile
+        times[dynamics], r = best_of(lambda: simulate(plant, law, ref, keep_every=steps, **kw), 3)
+        finals[dynamics] = r.q[-1]
+    law = FCFSMC(model=robot.nominal(), b0=15.0, m1=0.9, m2=1.1)
     t_pin, (qp, _) = best_of(lambda: pinocchio_fcfsmc_loop(robot.pinocchio_model(), law.realtime(), ref, np.array(q0),
                                                             np.zeros(robot.n), steps, DT), 1)
     t_mj, m = best_of(lambda: simulate_mujoco(robot, law, ref, keep_every=steps, **kw), 1)
+    base = times["straight"]
     print(f"\nFCFSMC (nominal M0 every step), {t_final:g} s at dt = {DT:g}, RK4; seconds, projected to 5 s, ratio")
-    for name, sec in (("fxsmc.simulate (compiled engine)", t_sim), ("Python loop, Pinocchio ABA per stage", t_pin),
-                      ("MuJoCo RK4 (fxsmc.engines.mujoco)", t_mj)):
-        print(f"  {name:38s}{sec:8.3f} s   5 s run: {sec * 5.0 / t_final:7.1f} s   ratio to compiled: {sec / t_sim:6.1f}")
-    print(f"  final-state difference, compiled vs Pinocchio loop: {np.abs(r.q[-1] - qp).max():.2e} rad; "
-          f"vs MuJoCo: {np.abs(r.q[-1] - m.q[-1]).max():.2e} rad")
+    for name, sec in (("fxsmc.simulate, straight-line dynamics", base), ("fxsmc.simulate, generic kernels", times["generic"]),
+                      ("Python loop, Pinocchio ABA per stage", t_pin), ("MuJoCo RK4 (fxsmc.engines.mujoco)", t_mj)):
+        print(f"  {name:40s}{sec:8.3f} s   5 s run: {sec * 5.0 / t_final:7.2f} s   ratio to straight-line: {sec / base:6.2f}")
+    print(f"  per step: straight-line {base / steps * 1e6:.2f} us, generic {times['generic'] / steps * 1e6:.2f} us; "
+          f"final-state difference straight vs generic {np.abs(finals['straight'] - finals['generic']).max():.1e} rad, "
+          f"vs Pinocchio loop {np.abs(finals['straight'] - qp).max():.1e}, vs MuJoCo {np.abs(finals['straight'] - m.q[-1]).max():.1e}")
+    return {"straight": base * 5.0 / t_final, "generic": times["generic"] * 5.0 / t_final}
 
 
-def compile_times() -> tuple[float, float, float]:
-    # import, build the robot, and a first FCFSMC closed loop through fxsmc.simulate (compiles the
-    # loop, the law and the kernels); then a second robot
-    code = ("import time, numpy as np; t=time.perf_counter(); from fxsmc import FCFSMC, simulate, constant_reference; "
-            "from fxsmc.plants.robot import RobotArm; r=RobotArm.example('panda'); "
-            "simulate(r, FCFSMC(model=r.nominal(), m1=0.9, m2=1.1), constant_reference([0.1]*7), q0=[0.0]*7, t_final=1e-3, dt=1e-4); "
-            "t1=time.perf_counter(); u=RobotArm.example('ur5'); "
-            "simulate(u, FCFSMC(model=u.nominal(), m1=0.9, m2=1.1), constant_reference([0.1]*6), q0=[0.0]*6, t_final=1e-3, dt=1e-4); "
-            "print(t1-t, time.perf_counter()-t1)")
+_FIRST_RUN = ("import time, numpy as np; t=time.perf_counter(); from fxsmc import FCFSMC, simulate, constant_reference; "
+              "from fxsmc.plants.robot import RobotArm; r=RobotArm.example('panda'); "
+              "simulate(r, FCFSMC(model=r.nominal(), m1=0.9, m2=1.1), constant_reference([0.1]*7), q0=[0.0]*7, t_final=1e-3, dt=1e-4); "
+              "t1=time.perf_counter(); u=RobotArm.example('ur5'); "
+              "simulate(u, FCFSMC(model=u.nominal(), m1=0.9, m2=1.1), constant_reference([0.1]*6), q0=[0.0]*6, t_final=1e-3, dt=1e-4); "
+              "print(t1-t, time.perf_counter()-t1)")
+
+
+def compile_times(straight: str) -> tuple[float, float, float]:
+    """(cold, warm, second robot) seconds of import + a first FCFSMC run on the Panda in a fresh
+    process; ``straight`` is FXSMC_STRAIGHT ("" for the default, "off" for the generic kernels)."""
     with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        cold, second_robot = map(float, subprocess.check_output([sys.executable, "-c", code], env=env).decode().split()[-2:])
-        warm = float(subprocess.check_output([sys.executable, "-c", code], env=env).decode().split()[-2])
-    return cold, warm, second_robot
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache, "FXSMC_STRAIGHT": straight}
+        cold, second = map(float, subprocess.check_output([sys.executable, "-c", _FIRST_RUN], env=env).decode().split()[-2:])
+        warm = float(subprocess.check_output([sys.executable, "-c", _FIRST_RUN], env=env).decode().split()[-2])
+    return cold, warm, second
+
+
+def bounds_time(straight: str) -> float:
+    """Seconds of ``estimate_bounds`` as ``fxsmc bounds examples/panda_fcfsmc.toml`` runs it
+    (2000 samples; the kernels compiled beforehand), in a fresh process."""
+    code = ("import time; from fxsmc.scenario import load; from fxsmc.model_bounds import estimate_bounds; "
+            "sc = load('examples/panda_fcfsmc.toml'); c = sc.controller; s = sc.simulation; "
+            "run = lambda: estimate_bounds(sc.plant, c.model, sc.reference, sc.disturbance, M0=c.M0, "
+            "t_final=s.get('t_final', 5.0), samples=2000, control_period=s.get('control_period', s['dt']), s0=c.s0, k=c.k); "
+            "run(); t = time.perf_counter(); run(); print(time.perf_counter() - t)")
+    env = {**os.environ, "FXSMC_STRAIGHT": straight}
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    return float(subprocess.check_output([sys.executable, "-c", code], env=env, cwd=root).decode().split()[-1])
 
 
 def main() -> None:
@@ -247,45 +296,65 @@ def main() -> None:
     q, dq, ddq, tau = rng.uniform(-1, 1, n), rng.normal(size=n), rng.normal(size=n), rng.normal(size=n) * 10
     work = np.empty(robot_workspace_size(n))
     M, cq, g, out = np.empty((n, n)), np.empty(n), np.empty(n), np.empty(n)
+    backends = {}
+    for backend in ("c", "numba"):
+        if backend == "c" and straight_kernels.c_compiler() is None:
+            continue
+        t = time.perf_counter()
+        k = straight_kernels.straight_kernels(par, backend)
+        k.forward(par, q, dq, tau, out, work), k.inverse(par, q, dq, ddq, out, work), k.terms(par, q, dq, M, cq, g, work)
+        backends[backend] = (k, time.perf_counter() - t)
 
-    print("Panda, 7 joints; per call (us), best of 5")
-    rows = [
-        ("ABA", in_numba(_loop_aba, par, q.copy(), dq, tau, out, work), per_call(lambda: robot_forward(par, q, dq, tau, out, work)),
-         per_call(lambda: pin.aba(model, data, q, dq, tau))),
-        ("RNEA", in_numba(_loop_rnea, par, q.copy(), dq, ddq, out, work), per_call(lambda: robot_inverse(par, q, dq, ddq, out, work)),
-         per_call(lambda: pin.rnea(model, data, q, dq, ddq))),
-        ("CRBA", in_numba(_loop_crba, par, q.copy(), M, work), per_call(lambda: robot_mass_matrix(par, q, M, work)),
-         per_call(lambda: pin.crba(model, data, q))),
-        ("M, Cq, G", in_numba(_loop_terms, par, q.copy(), dq, M, cq, g, work), per_call(lambda: robot_terms(par, q, dq, M, cq, g, work)),
-         per_call(lambda: (pin.crba(model, data, q), pin.nonLinearEffects(model, data, q, dq), pin.computeGeneralizedGravity(model, data, q)))),
-    ]
     trivial = per_call(lambda: pin.neutral(model))
-    print(f"{'':10s}{'fxsmc in Numba':>16s}{'fxsmc from Py':>15s}{'Pinocchio from Py':>19s}{'Pin - trivial':>15s}{'ratio':>8s}")
-    for name, nb, py, pn in rows:
-        print(f"{name:10s}{nb * 1e6:16.3f}{py * 1e6:15.3f}{pn * 1e6:19.3f}{(pn - trivial) * 1e6:15.3f}{pn / nb:8.2f}")
-    print(f"trivial Pinocchio call (neutral): {trivial * 1e6:.3f} us; ratio = Pinocchio from Python / fxsmc in Numba")
+    print("Panda, 7 joints; per call (us) inside a Numba loop, best of 5; Pinocchio's C++ from Python less a trivial call "
+          f"({trivial * 1e6:.2f} us)")
+    cols = ["generic"] + [f"straight {b}" for b in backends]
+    print(f"{'':10s}" + "".join(f"{c:>16s}" for c in cols) + f"{'Pinocchio':>12s}{'generic/straight':>18s}{'Pin/straight':>14s}")
+    rows = {
+        "ABA": (lambda fn: in_numba(_loop_forward, fn, par, q.copy(), dq, tau, out, work), robot_forward, "forward",
+                lambda: pin.aba(model, data, q, dq, tau)),
+        "RNEA": (lambda fn: in_numba(_loop_inverse, fn, par, q.copy(), dq, ddq, out, work), robot_inverse, "inverse",
+                 lambda: pin.rnea(model, data, q, dq, ddq)),
+        "M, Cq, G": (lambda fn: in_numba(_loop_kernel_terms, fn, par, q.copy(), dq, M, cq, g, work), robot_terms, "terms",
+                     lambda: (pin.crba(model, data, q), pin.nonLinearEffects(model, data, q, dq),
+                              pin.computeGeneralizedGravity(model, data, q))),
+    }
+    per = {}
+    for name, (loop, generic, attr, pinocchio) in rows.items():
+        times = [loop(generic)] + [loop(getattr(k, attr)) for k, _ in backends.values()]
+        pn = per_call(pinocchio) - trivial
+        best = min(times[1:]) if len(times) > 1 else times[0]
+        per[name] = times
+        print(f"{name:10s}" + "".join(f"{x * 1e6:16.3f}" for x in times) + f"{pn * 1e6:12.3f}{times[0] / best:18.2f}{pn / best:14.2f}")
+    print("straight-line kernels for the Panda, generation + compile + first calls in this process (a C library already "
+          "in the cache is only loaded): "
+          + ", ".join(f"{b}: {sec:.1f} s" for b, (_, sec) in backends.items()))
 
     steps = int(round(T_LOOP / DT))
     qd = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8])
     q0 = np.array([0.2, -0.45, 0.1, -2.0, -0.2, 2.15, 0.7])
+    projected = fcfsmc_engines(robot, q0.tolist(), steps)
+
     compiled_loop(par, nominal.params(), q0.copy(), np.zeros(n), qd, 10, DT, work)  # compile
-    t_compiled, (qc, _) = best_of(lambda: compiled_loop(par, nominal.params(), q0.copy(), np.zeros(n), qd, steps, DT, work), 3)
-    t_pin, (qp, _) = best_of(lambda: pinocchio_loop(model, nominal.pinocchio_model(), q0.copy(), np.zeros(n), qd, steps, DT), 2)
-    t_mj, (qm, _) = best_of(lambda: mujoco_loop(robot, q0.copy(), np.zeros(n), qd, steps, DT), 2)
-    print(f"\nclosed loop, {T_LOOP:g} s at dt = {DT:g} (RK4, {steps} steps, best of 3/2/2); seconds, and projected to a 5 s run")
-    for name, sec in (("fxsmc kernels in a Numba loop", t_compiled), ("Pinocchio from Python every stage", t_pin),
-                      ("MuJoCo mj_step (law from Python)", t_mj)):
-        print(f"  {name:36s}{sec:8.3f} s   5 s run: {sec * 5.0 / T_LOOP:7.1f} s   ratio to compiled: {sec / t_compiled:6.1f}")
-    print(f"  final-state difference, compiled vs Pinocchio: {np.abs(qc - qp).max():.2e} rad; vs MuJoCo (law at the step start only): "
-          f"{np.abs(qc - qm).max():.2e} rad")
-    print(f"  compiled: {t_compiled / steps * 1e6:.2f} us per step, of which 4 ABA + 1 (M, Cq, G) are "
-          f"{(4 * rows[0][1] + rows[3][1]) * 1e6:.2f} us by the per-call times above")
+    t_compiled, _ = best_of(lambda: compiled_loop(par, nominal.params(), q0.copy(), np.zeros(n), qd, steps, DT, work), 3)
+    print(f"\nhand-written Numba RK4 loop over the generic kernels (PD + nominal model): {t_compiled / steps * 1e6:.2f} us per step; "
+          f"4 ABA + 1 (M, Cq, G) are {(4 * per['ABA'][0] + per['M, Cq, G'][0]) * 1e6:.2f} us of it")
 
-    fcfsmc_engines(robot, q0.tolist(), steps)
+    first = {label: compile_times(env) for label, env in (("straight-line", ""), ("generic", "off"))}
+    print("\nimport + first FCFSMC run on the Panda in a fresh process (s): empty NUMBA_CACHE_DIR, warm, then a second robot (UR5)")
+    for label, (cold, warm, second) in first.items():
+        print(f"  {label:14s} cold {cold:6.1f}   warm {warm:6.2f}   UR5 after the Panda {second:6.2f}")
 
-    cold, warm, second = compile_times()
-    print(f"\nimport + first FCFSMC run on the Panda in a fresh process: {cold:.1f} s with an empty NUMBA_CACHE_DIR, "
-          f"{warm:.2f} s with it warm; a second robot (UR5) afterwards: {second * 1e3:.1f} ms (no recompile)")
+    bounds = {label: bounds_time(env) for label, env in (("straight-line", ""), ("generic", "off"))}
+    print("\nfxsmc bounds examples/panda_fcfsmc.toml (2000 samples), seconds: "
+          + ", ".join(f"{label} {sec:.2f}" for label, sec in bounds.items()))
+
+    aba = min(per["ABA"][1:]) if len(per["ABA"]) > 1 else per["ABA"][0]
+    print("\nissue #19, measured here against its goals (the machine's load is not controlled):")
+    print(f"  Panda ABA per call            {aba * 1e6:6.2f} us straight-line (generic {per['ABA'][0] * 1e6:.2f})   goal <= 0.4 us")
+    print(f"  Panda FCFSMC 5 s, dt 1e-5     {projected['straight']:6.2f} s  (generic {projected['generic']:.2f})       goal <= 1 s")
+    print(f"  first run, empty cache        {first['straight-line'][0]:6.1f} s  (generic {first['generic'][0]:.1f})       goal <= 10 s")
+    print(f"  fxsmc bounds, Panda, 2000     {bounds['straight-line']:6.2f} s  (generic {bounds['generic']:.2f})       goal <= 1 s")
 
 
 if __name__ == "__main__":
