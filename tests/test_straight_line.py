@@ -149,21 +149,28 @@ def test_generated_files_are_cached_by_structure(tmp_path, monkeypatch):
 
 
 def test_too_large_a_model_keeps_the_generic_kernels(tmp_path, monkeypatch):
-    from fxsmc._kinds import PLANT_ROBOT, PLANT_USER
+    """The fallback: the generic terms kernel behind the same function pointer."""
+    from fxsmc._kinds import PLANT_USER
+
+    def loop_terms(robot):
+        data = robot.compiled()
+        assert data.kind == PLANT_USER
+        return data.terms.dispatcher
 
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))  # nothing generated yet
     monkeypatch.setattr(sk, "_LOADED", {})
     monkeypatch.setattr(sk, "MAX_NODES", 100)
     robot = RobotArm.example("ur3")
-    assert robot.straight_kernels() is None and robot.compiled().kind == PLANT_ROBOT
+    assert robot.straight_kernels() is None and loop_terms(robot) is robot_terms
     assert not any(tmp_path.rglob("robot_*"))
     monkeypatch.setattr(sk, "MAX_NODES", 40_000)
-    assert dataclasses.replace(robot, dynamics="generic").compiled().kind == PLANT_ROBOT
+    assert loop_terms(dataclasses.replace(robot, dynamics="generic")) is robot_terms
     monkeypatch.setenv("FXSMC_STRAIGHT", "off")
-    assert robot.compiled().kind == PLANT_ROBOT
+    assert loop_terms(robot) is robot_terms
     monkeypatch.delenv("FXSMC_STRAIGHT")
     monkeypatch.setattr(sk, "_LOADED", {})
-    assert RobotArm.example("double_pendulum").compiled().kind == PLANT_USER
+    straight = sk.straight_kernels(robot.params())
+    assert loop_terms(robot) is straight.terms is not robot_terms
 
 
 def test_bad_dynamics_option_is_refused():

@@ -16,10 +16,9 @@ from typing import NamedTuple
 import numpy as np
 
 from .._jit import inline_kernel, jit, kernel
-from .._kinds import PLANT_ROBOT, PLANT_TWO_LINK, PLANT_USER
+from .._kinds import PLANT_TWO_LINK, PLANT_USER
 from .._linalg import solve_spd
 from ..plugins import CompiledFunction, as_plant_terms
-from .rigid_body import robot_forward, robot_terms
 from .two_link_kernel import two_link_forward, two_link_terms
 
 
@@ -45,8 +44,6 @@ def builtin_terms(kind, par, q, dq, M, cq, g, work):
     """M(q), C(q, q̇) q̇ and G(q) of a built-in model."""
     if kind == PLANT_TWO_LINK:
         two_link_terms(par, q, dq, M, cq, g)
-    elif kind == PLANT_ROBOT:
-        robot_terms(par, q, dq, M, cq, g, work)
     else:
         raise ValueError("unknown plant kind")
 
@@ -67,8 +64,8 @@ def plant_forward(plant, q, dq, f, ddq, M, cq, g, L, work):
     not positive definite."""
     if plant.kind == PLANT_TWO_LINK:
         return two_link_forward(plant.par, q, dq, f, ddq)
-    if plant.kind == PLANT_ROBOT:
-        return robot_forward(plant.par, q, dq, f, ddq, work)  # ABA, O(n)
+    # a robot arrives as PLANT_USER with its terms function (RobotArm.compiled): no robot kernel
+    # is compiled into the loop, which then compiles in half the time for every plant
     return _forward_from_terms(plant, q, dq, f, ddq, M, cq, g, L, work)
 
 

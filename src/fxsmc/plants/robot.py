@@ -3,7 +3,8 @@
 The nominal model (the controller's, eq. 11) is the URDF with its joints locked as asked and the
 armature, which is known. The true plant adds what the robot really is and the controller does not
 know: a payload (a point mass on the last arm joint's body), a mass scale on every link, and joint
-friction. Dynamics run in the generic compiled kernels of :mod:`fxsmc.plants.rigid_body`.
+friction. In the compiled loop the dynamics run in straight-line kernels generated for the robot
+(:mod:`fxsmc.plants.straight_kernels`), or in the generic ones of :mod:`fxsmc.plants.rigid_body`.
 """
 
 from __future__ import annotations
@@ -172,9 +173,10 @@ class RobotArm(Plant):
 
     ``dynamics`` is how the compiled loop evaluates the model: ``"straight"`` (the default) runs
     this robot's own straight-line CRBA and RNEA (:mod:`fxsmc.plants.straight_kernels`, generated
-    and compiled once per robot, cached on disk) through the plant function pointer of
-    :mod:`fxsmc.plugins`, q̈ by Cholesky; ``"generic"`` runs the generic kernels of
-    :mod:`fxsmc.plants.rigid_body` (q̈ by ABA), which also serve a model too large to unroll.
+    and compiled once per robot, cached on disk), ``"generic"`` the generic kernel of
+    :mod:`fxsmc.plants.rigid_body` (which also serves a model too large to unroll); either comes
+    through the plant function pointer of :mod:`fxsmc.plugins`, q̈ by a Cholesky solve of M.
+    The NumPy methods below (``forward_dynamics`` by ABA, ...) run the generic kernels.
 
     Build it with :meth:`from_urdf` or :meth:`example`; :meth:`nominal` drops the uncertainty.
     """
@@ -304,26 +306,29 @@ class RobotArm(Plant):
 
         return straight_kernels(self._par)
 
-    def terms_function(self):
-        """``f(q, dq, M, cq, g, work)`` by the straight-line terms where they apply (the real-time
-        controller and ``fxsmc bounds`` call it per state), else by the generic kernel."""
+    def _terms_kernel(self):
         kernels = self.straight_kernels()
-        if kernels is None:
-            return super().terms_function()
-        par, fn = self._par, kernels.terms
+        return robot_terms if kernels is None else kernels.terms
+
+    def terms_function(self):
+        """``f(q, dq, M, cq, g, work)`` filling M, C q̇ + τ_f and G: the straight-line terms where
+        they apply, else the generic kernel (the real-time controller and ``fxsmc bounds`` call it
+        per state)."""
+        par, fn = self._par, self._terms_kernel()
         return lambda q, dq, M, cq, g, work: fn(par, q, dq, M, cq, g, work)
 
     def compiled(self):
-        """The plant as the compiled loop takes it: this robot's straight-line terms through the
-        plant function pointer (as a user's plant, :mod:`fxsmc.plugins`: the loop is not
-        recompiled per robot), else the generic kernels."""
-        kernels = self.straight_kernels()
-        if kernels is None:
-            return super().compiled()
+        """The plant as the compiled loop takes it: its terms function (the straight-line one, else
+        the generic kernel) through the plant function pointer, as a user's plant
+        (:mod:`fxsmc.plugins`), q̈ by a Cholesky solve. The loop is compiled once for every robot
+        and holds no robot kernel of its own: measured with an empty cache, compiling the generic
+        ABA and terms into the loop took 23 s of its 38 s for every scenario, two-link ones included."""
         from .._kinds import PLANT_USER
+        from ..plugins import as_plant_terms
         from ._dispatch import PlantData
 
-        return PlantData(PLANT_USER, self._par, kernels.terms_function)
+        kernels = self.straight_kernels()
+        return PlantData(PLANT_USER, self._par, as_plant_terms(robot_terms) if kernels is None else kernels.terms_function)
 
     # --- dynamics (the compiled kernels) --------------------------------------------------------
     def workspace_size(self) -> int:
