@@ -91,8 +91,10 @@ def jit(fn=None, **options):
 
 
 def kernel(fn):
-    """A compiled kernel: no allocation, no reference counting, package-wide cache."""
-    return _cached(njit(_nrt=False)(fn))
+    """A compiled kernel: no allocation, no reference counting, package-wide cache. Called from
+    Python it releases the GIL (it touches no Python object), so independent runs can share a
+    thread pool (:func:`fxsmc.experiments._common.run_all`)."""
+    return _cached(njit(_nrt=False, nogil=True)(fn))
 
 
 def inline_kernel(fn):

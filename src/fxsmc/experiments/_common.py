@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from .. import plotting
@@ -36,6 +39,28 @@ def paper_run(name: str, p: float | None = None, *, disturbance: bool = False, M
     return simulate(TwoLinkArm.paper_true(), paper_controller(name, p, M0), paper_reference(),
                     paper_disturbance(frequency) if disturbance else None, q0=list(q0), t_final=t_final, dt=dt,
                     integrator="rk4", keep_every=keep_every)
+
+
+def run_all(fn, items, progress=None, share: float = 1.0) -> list:
+    """``[fn(item) for item in items]`` on one thread per core: the compiled loop releases the GIL,
+    and each run is independent and deterministic, so the results are those of the plain loop,
+    in the same order. ``progress`` gets the completed fraction times ``share``."""
+    items = list(items)
+    done, lock = [0], threading.Lock()
+
+    def one(item):
+        result = fn(item)
+        if progress:
+            with lock:
+                done[0] += 1
+                progress(share * done[0] / len(items))
+        return result
+
+    workers = max(1, min(len(items), os.cpu_count() or 1))
+    if workers == 1:
+        return [one(item) for item in items]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(one, items))
 
 
 def save(fig, out: Path, name: str) -> str:

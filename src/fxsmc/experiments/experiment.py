@@ -27,7 +27,7 @@ from ..paper import EXPERIMENT, S0
 from ..plants import TwoLinkArm
 from ..references import experiment_reference
 from ..simulation import Sensor, SimulationResult, simulate
-from ._common import dump, save
+from ._common import dump, run_all, save
 
 CONTROLLERS = ("fcfsmc", "fixed-tsmc", "sfsmc", "pd-gravity")
 
@@ -101,17 +101,18 @@ def summary(result: SimulationResult, threshold: float) -> dict:
 
 def run(out: Path, settings: LoopSettings | None = None, M0: str = "nominal", progress=None) -> dict:
     settings = LoopSettings(M0=M0) if settings is None else settings
-    runs = {}
-    for k, name in enumerate(CONTROLLERS):
-        runs[name] = run_loop(name, settings)
-        if progress:
-            progress((k + 1) / (len(CONTROLLERS) + 1))
+    # the runs, and the boundary-layer study (Table 1's s0 against wider ones, for the three SMC
+    # laws), all independent: one thread per core
+    layers = (5e-3, 0.05, 0.2, 0.5)
+    cases = [(name, settings) for name in CONTROLLERS] + [(name, dataclasses.replace(settings, s0=s0))
+                                                          for s0 in layers for name in CONTROLLERS[:3]]
+    results = run_all(lambda case: run_loop(*case), cases, progress, share=len(CONTROLLERS) / (len(CONTROLLERS) + 1))
+    runs = dict(zip(CONTROLLERS, results))
     data = {name: summary(r, settings.threshold) for name, r in runs.items()}
-    # the boundary layer: Table 1's s0 against wider ones, for the three SMC laws
     study = {}
-    for s0 in (5e-3, 0.05, 0.2, 0.5):
-        wide = dataclasses.replace(settings, s0=s0)
-        study[f"{s0:g}"] = {name: summary(run_loop(name, wide), settings.threshold) for name in CONTROLLERS[:3]}
+    rest = iter(results[len(CONTROLLERS):])
+    for s0 in layers:
+        study[f"{s0:g}"] = {name: summary(next(rest), settings.threshold) for name in CONTROLLERS[:3]}
     data["boundary_layer_study"] = study
     data["settings"] = dict(control_period=settings.control_period, dt=settings.dt, encoder_bits=settings.encoder_bits,
                             velocity=settings.velocity, velocity_cutoff_hz=settings.velocity_cutoff_hz,

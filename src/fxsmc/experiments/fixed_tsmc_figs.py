@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import plotting
-from ._common import dump, paper_run, save
+from ._common import dump, paper_run, run_all, save
 
 JUMP_THRESHOLD = 10.0  # Nm per 1e-5 s step: a "saltation"; continuous torque changes < 1 Nm per step
 
@@ -23,7 +23,8 @@ def torque_jumps(result, threshold: float = JUMP_THRESHOLD) -> list[dict]:
 
 
 def run(out: Path, t_final: float = 2.0, M0: str = "nominal", progress=None) -> dict:
-    runs = {name: paper_run(name, 0.2, M0=M0, t_final=t_final, keep_every=1) for name in ("fcfsmc", "fixed-tsmc")}
+    names = ("fcfsmc", "fixed-tsmc")
+    runs = dict(zip(names, run_all(lambda name: paper_run(name, 0.2, M0=M0, t_final=t_final, keep_every=1), names)))
     if progress:
         progress(0.8)
     jumps = {name: torque_jumps(r) for name, r in runs.items()}

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..plotting import plt
 from ..references import paper_reference
-from ._common import dump, paper_run, save
+from ._common import dump, paper_run, run_all, save
 
 from ..paper import TABLE2
 PAPER_PERCENT = {"max_abs_tau1_ratio": 70.53, "max_abs_tau2_ratio": 45.07, "spread_tau1": {"fcfsmc": 9.37, "fixed-tsmc": 23.37},
@@ -19,17 +19,15 @@ PAPER_PERCENT = {"max_abs_tau1_ratio": 70.53, "max_abs_tau2_ratio": 45.07, "spre
 def run(out: Path, t_final: float = 2.0, M0: str = "nominal", progress=None) -> dict:
     names = [f"I{i}" for i in range(2, 9)]
     qd0 = paper_reference().evaluate(0.0)[0]
+    cases = [(ic, name) for ic in names for name in ("fcfsmc", "fixed-tsmc")]
+    metrics = run_all(lambda case: paper_run(case[1], 0.2, M0=M0, t_final=t_final, q0=TABLE2[case[0]], keep_every=10**6).metrics,
+                      cases, progress)
     table = {}
-    for k, ic in enumerate(names):
+    for (ic, name), m in zip(cases, metrics):
         q0 = TABLE2[ic]
-        row = {"q0": list(q0), "initial_error_table2": list(qd0 - np.array(q0))}  # Table 2 prints q_d(0) - q(0) (paper-notes item 4)
-        for name in ("fcfsmc", "fixed-tsmc"):
-            m = paper_run(name, 0.2, M0=M0, t_final=t_final, q0=q0, keep_every=10**6).metrics
-            row[name] = {"max_tau1": m.torque_max[0], "min_tau2": m.torque_min[1], "max_abs": [max(abs(a), abs(b)) for a, b in zip(m.torque_min, m.torque_max)],
-                         "settling_time": m.settling_time}
-        table[ic] = row
-        if progress:
-            progress((k + 1) / len(names))
+        row = table.setdefault(ic, {"q0": list(q0), "initial_error_table2": list(qd0 - np.array(q0))})  # Table 2 prints q_d(0) - q(0) (paper-notes item 4)
+        row[name] = {"max_tau1": m.torque_max[0], "min_tau2": m.torque_min[1], "max_abs": [max(abs(a), abs(b)) for a, b in zip(m.torque_min, m.torque_max)],
+                     "settling_time": m.settling_time}
 
     def col(name, key, j=None):
         return np.array([table[ic][name][key] if j is None else table[ic][name][key][j] for ic in names])

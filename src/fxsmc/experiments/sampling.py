@@ -17,7 +17,7 @@ import numpy as np
 from .._io import write_text
 from ..plotting import plt
 from ..simulation import Sensor
-from ._common import dump, save
+from ._common import dump, run_all, save
 from .experiment import LoopSettings, run_loop
 
 PERIODS = {"continuous": None, "1 ms": 1e-3, "2 ms": 2e-3, "5 ms": 5e-3, "10 ms": 10e-3}
@@ -36,21 +36,18 @@ def measure(result) -> dict:
 
 def run(out: Path, settings: LoopSettings | None = None, M0: str = "nominal", progress=None) -> dict:
     settings = LoopSettings(M0=M0) if settings is None else settings
-    rows = []
-    total = len(PERIODS) * len(ENCODERS) * len(LAWS)
-    done = 0
-    for pname, period in PERIODS.items():
-        for ename, bits in ENCODERS.items():
-            for law in LAWS:
-                if period is None:  # the law at every integration step, with the true velocity
-                    result = run_loop(law, settings, control_period=settings.dt, sensor=Sensor(encoder_bits=bits))
-                else:
-                    result = run_loop(law, settings, control_period=period,
-                                      sensor=Sensor(encoder_bits=bits, velocity="difference"))
-                rows.append(dict(control_period=pname, encoder=ename, controller=law, **measure(result)))
-                done += 1
-                if progress:
-                    progress(done / total)
+    cases = [(pname, period, ename, bits, law) for pname, period in PERIODS.items() for ename, bits in ENCODERS.items()
+             for law in LAWS]
+
+    def one(case):
+        pname, period, ename, bits, law = case
+        if period is None:  # the law at every integration step, with the true velocity
+            result = run_loop(law, settings, control_period=settings.dt, sensor=Sensor(encoder_bits=bits))
+        else:
+            result = run_loop(law, settings, control_period=period, sensor=Sensor(encoder_bits=bits, velocity="difference"))
+        return dict(control_period=pname, encoder=ename, controller=law, **measure(result))
+
+    rows = run_all(one, cases, progress)
     files = [dump(out, "sampling.json", rows)]
     write_text(out / "sampling.md", _markdown(rows))
     files.append("sampling.md")

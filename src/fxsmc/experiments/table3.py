@@ -7,7 +7,7 @@ import io
 from pathlib import Path
 
 from .._io import write_text
-from ._common import deviation, dump, paper_run
+from ._common import deviation, dump, paper_run, run_all
 
 #: Table 3 as printed: (disturbance, p, controller, T(q1), T(q2), [τ1 range], [τ2 range], TV, MAE, E)
 PAPER_TABLE3 = [
@@ -38,9 +38,9 @@ def run(out: Path, *, t_final: float = DEFAULT_HORIZON, M0: str = "nominal", fre
     """Reproduce all eight rows; write table3.json, table3.csv and table3.md into ``out``."""
     rows = []
     paper = paper_rows()
-    for i, ref in enumerate(paper):
-        r = paper_run(ref["controller"], ref["p"], disturbance=ref["disturbance"] == "Y", M0=M0, t_final=t_final,
-                      frequency=frequency, keep_every=100_000)
+    results = run_all(lambda ref: paper_run(ref["controller"], ref["p"], disturbance=ref["disturbance"] == "Y", M0=M0,
+                                            t_final=t_final, frequency=frequency, keep_every=100_000), paper, progress)
+    for ref, r in zip(paper, results):
         m = r.metrics
         row = dict(
             disturbance=ref["disturbance"], p=ref["p"], controller=ref["controller"],
@@ -59,8 +59,6 @@ def run(out: Path, *, t_final: float = DEFAULT_HORIZON, M0: str = "nominal", fre
             energy=deviation(row["energy"], ref["energy"]),
         )
         rows.append(row)
-        if progress:
-            progress((i + 1) / len(paper))
     settings = dict(t_final=t_final, M0=M0, disturbance_frequency=frequency, energy=energy, dt=1e-5, integrator="rk4")
     dump(out, "table3.json", rows)
     write_text(out / "table3.csv", _csv(rows))
