@@ -1,0 +1,163 @@
+"""``report.html`` (and ``replay.html``) for an output set: one offline page a person can read
+without opening the other files.
+
+Every command calls :func:`write_report` once in its write step, inside its output set
+(:func:`fxsmc._io.output_set`), so the page is written whole with the set or not at all;
+``fxsmc report DIR`` calls :func:`rebuild` on an existing set. The page is built from the
+files of the set (the kind of set is read from which files it holds, :mod:`.sections`), plus
+the scenario, copied into the set as ``scenario.toml`` exactly as written.
+
+Modules: :mod:`.page` (assembly, escaping, stamp), :mod:`.tables` (tables from the JSON files),
+:mod:`.figures` (PNGs inline), :mod:`.sections` (one builder per kind), :mod:`.arm` (shapes and
+poses), :mod:`.replay` (the three.js page).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .._validation import ParameterError
+from .figures import figures
+from .page import document, esc, links, paragraph, preformatted, section
+from .sections import Folder, kind_of
+
+REPORT = "report.html"
+REPLAY = "replay.html"
+SCENARIO_COPY = "scenario.toml"
+#: files never listed as data
+_HIDDEN = {REPORT, ".fxsmc-output"}
+
+
+class ReportError(ParameterError):
+    """A folder cannot be reported (not an output set, no known files); the message names it."""
+
+
+def write_report(out, scenario=None, results=None, source=None) -> list[str]:
+    """Write report.html (and replay.html for a run of a robot or a two-link arm) into ``out``.
+
+    ``scenario``: the scenario file the command read (copied into ``out`` as scenario.toml);
+    ``results``: the command's SimulationResults by name, for the replay (a simulate run: one;
+    a comparison: one per law); ``source``: the folder whose files the page reports (default
+    ``out``; :func:`rebuild` writes into a new set while reading the old one). Returns the names
+    of the files written, and never raises for a replay it cannot draw: the page says why.
+    """
+    out = Path(out)
+    src = Path(source) if source is not None else out
+    written = []
+    text = None
+    if scenario is not None:
+        text = Path(scenario).read_text(encoding="utf-8")
+        (out / SCENARIO_COPY).write_text(text, encoding="utf-8")
+        written.append(SCENARIO_COPY)
+        scenario_path = Path(scenario)
+    elif (src / SCENARIO_COPY).is_file():
+        scenario_path = src / SCENARIO_COPY
+        text = scenario_path.read_text(encoding="utf-8")
+    else:
+        scenario_path = None
+    found = kind_of(src)
+    if found is None:
+        raise ReportError(f"{src}: no output set files to report (metrics.json, compare.json, verify.json, tune.json, "
+                          "identify.json or an experiment's JSON)")
+    kind, build, title = found
+    folder = Folder(src, scenario_text=text)
+    sc, notes = _scenario(scenario_path, folder)
+    body = build(folder)
+    replay_note = ""
+    if sc is not None and kind in ("simulate", "compare"):
+        replay_note = _replay(out, src, sc, kind, results, written)
+    if (out / REPLAY).is_file() or (src / REPLAY).is_file():
+        body.insert(0, section("The arm moving", f'<p><a href="{REPLAY}">open the replay</a> (3D, play/pause, '
+                                                 f'time slider; the reference as a translucent arm)</p>', anchor="replay"))
+    elif replay_note:
+        body.insert(0, section("The arm moving", paragraph(replay_note, "muted"), anchor="replay"))
+    body.append(section("Figures", figures(src) or paragraph("(no figures in this set)", "muted"), anchor="figures"))
+    body.append(section("Scenario as written", preformatted(text) if text is not None else
+                        paragraph("(no scenario file: this set was not written from one)", "muted"), *notes,
+                        anchor="scenario"))
+    files = sorted({p.name for p in src.iterdir() if p.is_file() and p.name not in _HIDDEN} | set(written) - {REPORT})
+    body.append(section("Data files", links(files), anchor="files"))
+    nav = "<nav>" + "".join(f'<a href="#{a}">{esc(t)}</a>' for a, t in
+                            (("status", "status"), ("joints", "tables"), ("figures", "figures"),
+                             ("scenario", "scenario"), ("files", "files"))) + "</nav>"
+    name = src.name if src.name and not src.name.startswith(".") else "output set"
+    page = document(f"{title}: {name}", [nav, *body])
+    from .._io import write_text
+
+    write_text(out / REPORT, page)
+    written.append(REPORT)
+    return written
+
+
+def _scenario(path, folder: Folder):
+    """The built scenario (or None) and notes for the page; fills the torque limits and warnings."""
+    if path is None:
+        return None, []
+    from ..scenario import load
+
+    try:
+        sc = load(path)
+    except ParameterError as exc:
+        return None, [paragraph(f"the scenario does not build here ({exc}): limits and replay left out", "muted")]
+    folder.warnings = list(sc.warnings)
+    limit = sc.simulation.get("torque_limit")
+    if limit is not None:
+        n = sc.plant.n
+        limit = list(np.broadcast_to(np.asarray(limit, dtype=float), (n,)))
+        folder.torque_limit, folder.limit_source = [float(x) for x in limit], "[simulation] torque_limit, applied"
+    elif hasattr(sc.plant, "effort_limits"):
+        eff = [float(x) for x in sc.plant.effort_limits]
+        if all(math.isfinite(x) and x > 0 for x in eff):
+            folder.torque_limit, folder.limit_source = eff, "URDF effort limits, not applied"
+    return sc, []
+
+
+def _replay(out: Path, src: Path, sc, kind: str, results, written: list) -> str:
+    """Write replay.html; returns why not where it cannot."""
+    from .arm import geometry
+    from .replay import write_replay
+
+    try:
+        geo = geometry(sc.plant)
+    except (ImportError, ValueError, OSError, RuntimeError) as exc:
+        return f"no replay: {exc}"
+    if results:
+        first = next(iter(results.values()))
+        t, ref = first.t, first.q_d
+        runs = {name: r.q for name, r in results.items() if len(r.t) == len(t)}
+    elif kind == "simulate" and (src / "trajectory.csv").is_file():
+        t, runs, ref = _trajectory(src / "trajectory.csv", sc.plant.n)
+        runs = {sc.controller.name: runs}
+    else:
+        return "no replay: the comparison's trajectories are not in the set (the replay is written by fxsmc compare)"
+    if len(t) < 2:
+        return "no replay: fewer than two samples"
+    write_replay(out, geo, t, runs, ref, f"{sc.controller.name if kind == 'simulate' else 'laws'} on {getattr(sc.plant, 'name', 'the arm')}")
+    written.append(REPLAY)
+    return ""
+
+
+def _trajectory(path: Path, n: int):
+    """t, q and q_d from trajectory.csv (columns t, q1..qn, dq1..dqn, qd1..qdn, ...)."""
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return data[:, 0], data[:, 1:1 + n], data[:, 1 + 2 * n:1 + 3 * n]
+
+
+def rebuild(folder) -> list[str]:
+    """``fxsmc report DIR``: write report.html (and replay.html where the set allows) for an
+    existing output set, replacing only those files (the set's other files are kept)."""
+    from .._io import MARKER, output_set
+
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ReportError(f"DIR {folder}: no such folder")
+    if not (folder / MARKER).is_file():
+        raise ReportError(f"DIR {folder}: not an fxsmc output set (no {MARKER} marker)")
+    with output_set(folder, keep_others=True) as tmp:
+        return write_report(tmp, source=folder)
+
+
+__all__ = ["write_report", "rebuild", "ReportError", "REPORT", "REPLAY"]
