@@ -1,7 +1,7 @@
 """Small output sets of every command, written through the CLI, for the report tests.
 
-Each scenario is an example cut short (fewer seconds, a coarser step, fewer starts or trials) so
-that the whole family runs in well under a minute once the kernels are compiled.
+Each scenario is an example cut short (fewer seconds, a coarser step, fewer starts or trials).
+:func:`sets` writes them once per test session under one folder, whichever test file asks first.
 """
 
 from __future__ import annotations
@@ -9,9 +9,8 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from typer.testing import CliRunner
-
 import _toml
+from typer.testing import CliRunner
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -26,7 +25,7 @@ def scenario(tmp: Path, example: str, **changes) -> Path:
     return path
 
 
-def run(*args: str) -> None:
+def run(*args) -> None:
     from fxsmc.cli import app
 
     res = CliRunner().invoke(app, [str(a) for a in args])
@@ -66,3 +65,18 @@ def tune_cobot(tmp: Path) -> Path:
 def reproduce_functions(tmp: Path) -> Path:
     run("reproduce", "functions", "surfaces", "--out", tmp / "reproduce")
     return tmp / "reproduce"
+
+
+#: kind -> the function writing its set
+WRITERS = {"simulate": simulate_two_link, "panda": simulate_panda, "compare": compare_panda, "verify": verify_two_link,
+           "tune": tune_cobot, "reproduce": reproduce_functions}
+_done: dict[str, Path] = {}
+
+
+def sets(root: Path, *kinds: str) -> dict[str, Path]:
+    """The output sets of ``kinds`` (default: all), written under ``root`` on first use."""
+    root.mkdir(parents=True, exist_ok=True)
+    for kind in kinds or WRITERS:
+        if kind not in _done:
+            _done[kind] = WRITERS[kind](root)
+    return {k: _done[k] for k in (kinds or WRITERS)}

@@ -11,7 +11,7 @@ A new command is a new module here and one line below.
 
 from __future__ import annotations
 
-from . import bound, bounds, compare, export_c, reproduce, simulate, tune, verify  # noqa: F401  (they register)
+from . import bound, bounds, compare, export_c, report, reproduce, simulate, tune, verify  # noqa: F401  (they register)
 from ._app import EXIT_INPUT, EXIT_INTERNAL, EXIT_RUN, app, console, fail, guarded, say
 
 __all__ = ["app", "console", "say", "fail", "guarded", "EXIT_INPUT", "EXIT_RUN", "EXIT_INTERNAL", "main"]

@@ -23,6 +23,7 @@ def compare(
     """Run every law on the scenario's robot, reference and start; write compare.json/.csv/.md and figures."""
     from .. import compare as cmp
     from .._io import check_output_folder, output_set
+    from ..report import write_report
     from ..scenario import load
 
     names = [c.strip() for c in controllers.split(",") if c.strip()]
@@ -38,6 +39,7 @@ def compare(
                 simulation={k: v for k, v in sc.simulation.items()}, engine=sc.engine)
     with output_set(out) as tmp:
         cmp.write(results, tmp, meta)
+        write_report(tmp, scenario=scenario, results=results)
     typer.echo(cmp.to_markdown(cmp.summary(results)))
     failed = [n for n, r in results.items() if r.status != "ok"]
     if failed:

@@ -25,6 +25,7 @@ def reproduce(
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .._io import check_output_folder, output_set
+    from ..report import write_report
 
     selected = names or list(EXPERIMENTS)
     unknown = [n for n in selected if n not in EXPERIMENTS]
@@ -46,6 +47,7 @@ def reproduce(
                 bar.update(task, completed=1.0)
                 say(f"{name}: {what} -> {', '.join(result['files'])}")
         table3 = (tmp / "table3.md").read_text() if "table3" in selected else None
+        write_report(tmp, carried=out)
     if table3 is not None:
         say(table3)
     say(f"done in {time.perf_counter() - start:.1f} s; outputs in {out}")

@@ -17,6 +17,7 @@ def simulate(
 ) -> None:
     """Run one scenario; write metrics.json, trajectory.csv and figures into OUT."""
     from .._io import check_output_folder, output_set
+    from ..report import write_report
     from ..scenario import load
     from ..simulation import SimulationDiverged
 
@@ -33,6 +34,7 @@ def simulate(
             diverged, result = exc, exc.result
     with output_set(out) as tmp:
         write_run(result, tmp)
+        write_report(tmp, scenario=scenario, results={sc.controller.name: result})
     if diverged is not None:
         raise fail(f"{diverged}; partial results written to {out}", EXIT_RUN)
     bad = nonfinite(result)

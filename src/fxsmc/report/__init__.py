@@ -35,56 +35,54 @@ class ReportError(ParameterError):
     """A folder cannot be reported (not an output set, no known files); the message names it."""
 
 
-def write_report(out, scenario=None, results=None, source=None) -> list[str]:
+def write_report(out, scenario=None, results=None, carried=None) -> list[str]:
     """Write report.html (and replay.html for a run of a robot or a two-link arm) into ``out``.
 
     ``scenario``: the scenario file the command read (copied into ``out`` as scenario.toml);
     ``results``: the command's SimulationResults by name, for the replay (a simulate run: one;
-    a comparison: one per law); ``source``: the folder whose files the page reports (default
-    ``out``; :func:`rebuild` writes into a new set while reading the old one). Returns the names
-    of the files written, and never raises for a replay it cannot draw: the page says why.
+    a comparison: one per law); ``carried``: the earlier set whose other files the new one keeps
+    (``output_set(..., keep_others=True)``), reported with it. Returns the names of the files
+    written; a replay it cannot draw is not an error: the page says why.
     """
     out = Path(out)
-    src = Path(source) if source is not None else out
+    folder = Folder([out] + ([Path(carried)] if carried is not None and Path(carried).is_dir() else []))
     written = []
-    text = None
     if scenario is not None:
-        text = Path(scenario).read_text(encoding="utf-8")
-        (out / SCENARIO_COPY).write_text(text, encoding="utf-8")
+        folder.scenario_text = Path(scenario).read_text(encoding="utf-8")
+        (out / SCENARIO_COPY).write_text(folder.scenario_text, encoding="utf-8")
         written.append(SCENARIO_COPY)
         scenario_path = Path(scenario)
-    elif (src / SCENARIO_COPY).is_file():
-        scenario_path = src / SCENARIO_COPY
-        text = scenario_path.read_text(encoding="utf-8")
     else:
-        scenario_path = None
-    found = kind_of(src)
+        scenario_path = folder.file(SCENARIO_COPY)
+        folder.scenario_text = scenario_path.read_text(encoding="utf-8") if scenario_path else None
+    found = kind_of(folder)
     if found is None:
-        raise ReportError(f"{src}: no output set files to report (metrics.json, compare.json, verify.json, tune.json, "
-                          "identify.json or an experiment's JSON)")
+        raise ReportError(f"{folder.paths[-1]}: no output set files to report (metrics.json, compare.json, verify.json, "
+                          "tune.json, identify.json or an experiment's JSON)")
     kind, build, title = found
-    folder = Folder(src, scenario_text=text)
     sc, notes = _scenario(scenario_path, folder)
     body = build(folder)
     replay_note = ""
     if sc is not None and kind in ("simulate", "compare"):
-        replay_note = _replay(out, src, sc, kind, results, written)
-    if (out / REPLAY).is_file() or (src / REPLAY).is_file():
+        replay_note = _replay(out, folder, sc, kind, results, written)
+    if REPLAY in written or folder.has(REPLAY):
         body.insert(0, section("The arm moving", f'<p><a href="{REPLAY}">open the replay</a> (3D, play/pause, '
                                                  f'time slider; the reference as a translucent arm)</p>', anchor="replay"))
     elif replay_note:
         body.insert(0, section("The arm moving", paragraph(replay_note, "muted"), anchor="replay"))
-    body.append(section("Figures", figures(src) or paragraph("(no figures in this set)", "muted"), anchor="figures"))
+    pngs = [folder.file(n) for n in folder.names(".png")]
+    body.append(section("Figures", figures(pngs) or paragraph("(no figures in this set)", "muted"), anchor="figures"))
+    text = folder.scenario_text
     body.append(section("Scenario as written", preformatted(text) if text is not None else
                         paragraph("(no scenario file: this set was not written from one)", "muted"), *notes,
                         anchor="scenario"))
-    files = sorted({p.name for p in src.iterdir() if p.is_file() and p.name not in _HIDDEN} | set(written) - {REPORT})
+    files = sorted((set(folder.names()) | set(written)) - _HIDDEN)
     body.append(section("Data files", links(files), anchor="files"))
     nav = "<nav>" + "".join(f'<a href="#{a}">{esc(t)}</a>' for a, t in
-                            (("status", "status"), ("joints", "tables"), ("figures", "figures"),
-                             ("scenario", "scenario"), ("files", "files"))) + "</nav>"
-    name = src.name if src.name and not src.name.startswith(".") else "output set"
-    page = document(f"{title}: {name}", [nav, *body])
+                            (("replay", "replay"), ("figures", "figures"), ("scenario", "scenario"),
+                             ("files", "files"))) + "</nav>"
+    name = Path(scenario).name if scenario is not None else folder.paths[-1].name
+    page = document(f"{title}: {name if name and not name.startswith('.') else 'output set'}", [nav, *body])
     from .._io import write_text
 
     write_text(out / REPORT, page)
@@ -115,7 +113,7 @@ def _scenario(path, folder: Folder):
     return sc, []
 
 
-def _replay(out: Path, src: Path, sc, kind: str, results, written: list) -> str:
+def _replay(out: Path, folder: Folder, sc, kind: str, results, written: list) -> str:
     """Write replay.html; returns why not where it cannot."""
     from .arm import geometry
     from .replay import write_replay
@@ -128,8 +126,8 @@ def _replay(out: Path, src: Path, sc, kind: str, results, written: list) -> str:
         first = next(iter(results.values()))
         t, ref = first.t, first.q_d
         runs = {name: r.q for name, r in results.items() if len(r.t) == len(t)}
-    elif kind == "simulate" and (src / "trajectory.csv").is_file():
-        t, runs, ref = _trajectory(src / "trajectory.csv", sc.plant.n)
+    elif kind == "simulate" and folder.has("trajectory.csv"):
+        t, runs, ref = _trajectory(folder.file("trajectory.csv"), sc.plant.n)
         runs = {sc.controller.name: runs}
     else:
         return "no replay: the comparison's trajectories are not in the set (the replay is written by fxsmc compare)"
@@ -153,11 +151,11 @@ def rebuild(folder) -> list[str]:
 
     folder = Path(folder)
     if not folder.is_dir():
-        raise ReportError(f"DIR {folder}: no such folder")
+        raise ReportError(f"FOLDER {folder}: no such folder")
     if not (folder / MARKER).is_file():
-        raise ReportError(f"DIR {folder}: not an fxsmc output set (no {MARKER} marker)")
+        raise ReportError(f"FOLDER {folder}: not an fxsmc output set (no {MARKER} marker)")
     with output_set(folder, keep_others=True) as tmp:
-        return write_report(tmp, source=folder)
+        return write_report(tmp, carried=folder)
 
 
 __all__ = ["write_report", "rebuild", "ReportError", "REPORT", "REPLAY"]

@@ -28,7 +28,8 @@ def figure(path: Path) -> str:
             f'<figcaption>{esc(caption)} · <a href="{attr(path.name)}">{esc(path.name)}</a></figcaption></figure>')
 
 
-def figures(folder: Path, names=None) -> str:
-    """Every PNG of ``folder`` (or the ``names`` given), in name order."""
-    paths = [folder / n for n in names] if names is not None else sorted(folder.glob("*.png"))
-    return "\n".join(figure(p) for p in paths if p.is_file())
+def figures(paths: list[Path]) -> str:
+    """The PNGs ``paths``, those with a caption first (in the order of :data:`CAPTIONS`), then by name."""
+    order = {name: k for k, name in enumerate(CAPTIONS)}
+    paths = sorted(paths, key=lambda p: (order.get(p.name, len(order)), p.name))
+    return "\n".join(figure(p) for p in paths)

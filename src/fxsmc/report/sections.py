@@ -18,23 +18,36 @@ from .tables import Cell, cell, fmt, generic, header, key_values, table
 
 @dataclass
 class Folder:
-    """An output set being reported: its path, its parsed JSON files, and what the scenario
-    gives that the files do not (torque limits, warnings)."""
+    """An output set being reported: the folders that hold its files (the set being written,
+    then the earlier set whose files it keeps, if any), its parsed JSON files, and what the
+    scenario gives that the files do not (torque limits, warnings)."""
 
-    path: Path
+    paths: list[Path]
     scenario_text: str | None = None
     torque_limit: list | None = None
     limit_source: str = ""
     warnings: list[str] = field(default_factory=list)
     _json: dict = field(default_factory=dict)
 
+    def file(self, name: str) -> Path | None:
+        """The file ``name`` of the set (the new set's first)."""
+        for p in self.paths:
+            if (p / name).is_file():
+                return p / name
+        return None
+
+    def names(self, suffix: str = "") -> list[str]:
+        """The names of the set's files (ending in ``suffix``), sorted."""
+        return sorted({e.name for p in self.paths if p.is_dir() for e in p.iterdir()
+                       if e.is_file() and e.name.endswith(suffix)})
+
     def json(self, name: str):
         if name not in self._json:
-            self._json[name] = json.loads((self.path / name).read_text())
+            self._json[name] = json.loads(self.file(name).read_text())
         return self._json[name]
 
     def has(self, name: str) -> bool:
-        return (self.path / name).is_file()
+        return self.file(name) is not None
 
 
 # --- simulate ----------------------------------------------------------------------------------
@@ -216,10 +229,9 @@ def reproduce(f: Folder) -> list[str]:
     if f.has("table3.json"):
         rows = f.json("table3.json")
         parts.append(section("Table 3 beside the paper", generic(rows, "table3.json"), anchor="table3"))
-    for path in sorted(f.path.glob("*.json")):
-        if path.name in ("table3.json",):
-            continue
-        parts.append(section(path.stem.replace("_", " "), generic(f.json(path.name), path.name)))
+    for name in f.names(".json"):
+        if name != "table3.json":
+            parts.append(section(name.removesuffix(".json").replace("_", " "), generic(f.json(name), name)))
     return parts
 
 
@@ -241,8 +253,8 @@ KINDS: tuple[tuple[str, str, Callable[[Folder], list[str]], str], ...] = (
 )
 
 
-def kind_of(folder: Path) -> tuple[str, Callable[[Folder], list[str]], str] | None:
+def kind_of(folder: Folder) -> tuple[str, Callable[[Folder], list[str]], str] | None:
     for kind, marker, build, title in KINDS:
-        if (any(folder.glob(marker)) if "*" in marker else (folder / marker).is_file()):
+        if (folder.names(".json") if marker == "*.json" else folder.has(marker)):
             return kind, build, title
     return None

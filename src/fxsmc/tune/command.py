@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import plotting
 from .._io import output_set, save_figure, write_json, write_text
+from ..report import write_report
 from ..scenario import ScenarioError, build
 from . import study as st
 from .choose import choose
@@ -159,6 +160,7 @@ def tune(path, out, *, storage=None, resume=False, prefer=None, controllers=None
                     f"Trials (feasible): {counts}; objectives {', '.join(p.config.objectives)} "
                     f"(worst start for {', '.join(WORST)}, mean for the rest); values on the held-out starts.\n\n")
             write_text(tmp / "compare_tuned.md", text + comparison_table(report["comparison"], p.config.objectives))
+        write_report(tmp, scenario=path, carried=out)
     report.pop("_figure", None)
     return report
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 
 from .._io import output_set
+from ..report import write_report
 from ..scenario import ScenarioError, build
 from .config import VerifyError, parse
 from .report import summary, theorem2_bound, write_outputs
@@ -84,6 +85,7 @@ def verify(scenario: Path, out: Path, *, search: bool = False, backend: str = "l
         summ["search"] = found
     with output_set(out) as tmp:
         summ["files"] = write_outputs(tmp, rows, summ)
+        summ["files"] += write_report(tmp, scenario=scenario)
     journal.path.unlink(missing_ok=True)
     return summ
 
