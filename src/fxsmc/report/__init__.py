@@ -133,7 +133,7 @@ def _replay(out: Path, folder: Folder, sc, kind: str, results, written: list) ->
         return "no replay: the comparison's trajectories are not in the set (the replay is written by fxsmc compare)"
     if len(t) < 2:
         return "no replay: fewer than two samples"
-    write_replay(out, geo, t, runs, ref, f"{sc.controller.name if kind == 'simulate' else 'laws'} on {getattr(sc.plant, 'name', 'the arm')}")
+    write_replay(out, geo, t, runs, ref, f"{sc.controller.name if kind == 'simulate' else 'laws'} on {getattr(sc.plant, 'name', 'the two-link arm')}")
     written.append(REPLAY)
     return ""
 
