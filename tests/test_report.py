@@ -171,24 +171,41 @@ def test_two_link_poses_follow_the_closed_form():
     np.testing.assert_allclose(np.cos(angle), np.cos(q.sum(1)), atol=1e-5)
 
 
-def test_panda_replay_uses_its_meshes_and_pinocchio_kinematics_of_the_plant():
+def test_panda_replay_uses_its_meshes_placed_as_pinocchio_places_them(tmp_path, monkeypatch):
     pin = pytest.importorskip("pinocchio")
     from fxsmc.plants import RobotArm
+    from fxsmc.plants.robot import example_urdf
+    from fxsmc.report import arm
     from fxsmc.report.arm import MAX_TRIANGLES, geometry
 
+    monkeypatch.setenv("FXSMC_CACHE_DIR", str(tmp_path))
     panda = RobotArm.example("panda")
     geo = geometry(panda)
+    cached = list((tmp_path / "replay").glob("*.npz"))
+    assert len(cached) == 1
+    again = geometry(panda)  # from the cache: the same shapes
+    assert all(np.array_equal(a.positions, b.positions) and np.array_equal(a.indices, b.indices)
+               for a, b in zip(geo.shapes, again.shapes))
     assert len(geo.shapes) == 11  # link0..link7, hand, two fingers: the URDF's visual meshes
     assert all(s.positions is not None and 0 < len(s.indices) <= MAX_TRIANGLES for s in geo.shapes)
     assert all(s.indices.max() < len(s.positions) for s in geo.shapes)
-    q = np.random.default_rng(4).uniform(-1, 1, (5, 7))
+    # independently: the full URDF (fingers free, at 0) and Pinocchio's own geometry placements
+    urdf, _ = example_urdf("panda")
+    full = pin.buildModelFromUrdf(urdf)
+    visual = pin.buildGeomFromUrdf(full, urdf, pin.GeometryType.VISUAL, package_dirs=arm._package_dirs(urdf))
+    data, gdata = full.createData(), pin.GeometryData(visual)
+    q = np.random.default_rng(4).uniform(-1, 1, (4, 7))
     poses, tool = geo.poses(q)
-    model = panda.model  # the plant's own model (locked, canonical), built apart from the replay's
-    data = model.createData()
     for k in range(len(q)):
-        pin.forwardKinematics(model, data, q[k])
-        np.testing.assert_allclose(tool[k], data.oMi[model.njoints - 1].translation, atol=1e-5)
-    assert np.allclose(np.linalg.norm(poses[..., 3:], axis=-1), 1, atol=1e-5)  # unit quaternions
+        config = pin.neutral(full)
+        config[:7] = q[k]
+        pin.forwardKinematics(full, data, config)
+        pin.updateGeometryPlacements(full, data, visual, gdata)
+        for j, placement in enumerate(gdata.oMg):
+            np.testing.assert_allclose(poses[k, j, :3], placement.translation, atol=1e-5)
+            quat = pin.Quaternion(placement.rotation).coeffs()
+            assert abs(abs(float(np.dot(poses[k, j, 3:], quat))) - 1) < 1e-5  # the same rotation
+        np.testing.assert_allclose(tool[k], data.oMi[7].translation, atol=1e-5)
     assert not np.allclose(poses[0], poses[1])
 
 

@@ -1,9 +1,9 @@
 """The arm's shapes and their poses along a trajectory, for the replay page.
 
 A robot (:class:`~fxsmc.plants.RobotArm`) is drawn with its URDF's own visual meshes, read by
-Pinocchio (``buildGeomFromUrdf``, meshes through coal's loader), decimated with
-fast-simplification, and placed at every frame by Pinocchio's forward kinematics
-(``updateGeometryPlacements``). A two-link arm (eq. 68: q1 from the horizontal, q2 relative to
+Pinocchio (``buildGeomFromUrdf``, meshes through coal's loader), reduced with the plant's locked
+joints (``buildReducedModel``), decimated with fast-simplification and kept in a disk cache;
+each frame places them by Pinocchio's forward kinematics of the plant's own model. A two-link arm (eq. 68: q1 from the horizontal, q2 relative to
 link 1, gravity along -y) is drawn as two boxes in the x-y plane.
 
 Layout handed to :mod:`fxsmc.report.replay`:
@@ -18,9 +18,11 @@ Layout handed to :mod:`fxsmc.report.replay`:
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -93,6 +95,73 @@ def _package_dirs(urdf: str) -> list[str]:
 
 
 def _robot(plant) -> ArmGeometry:
+    """Shapes from the URDF's visual model; poses by forward kinematics of the plant's own model
+    (its joints are the visual model's after the same locking), each shape at
+    ``oMi[parent] * placement``."""
+    import pinocchio as pin
+
+    visual = _visual(plant)
+    model = plant.model
+    data = model.createData()
+    parents = [model.getJointId(name) if name else 0 for name in visual["parents"]]
+    if any(p >= model.njoints for p in parents):
+        raise ValueError(f"the visual model's joints {visual['parents']} are not all in the plant's {plant.joint_names}")
+    placements = [pin.SE3(m[:3, :3], m[:3, 3]) for m in visual["placements"]]
+    shapes = visual["shapes"]
+
+    def poses(q):
+        q = np.asarray(q, dtype=float)
+        out = np.zeros((len(q), len(shapes), 7), dtype=np.float32)
+        path = np.zeros((len(q), 3), dtype=np.float32)
+        for f, row in enumerate(q):
+            pin.forwardKinematics(model, data, row)  # the canonical model: one angle per joint
+            for k, (parent, placement) in enumerate(zip(parents, placements)):
+                world = data.oMi[parent] * placement
+                out[f, k, :3] = world.translation
+                out[f, k, 3:] = pin.Quaternion(world.rotation).coeffs()  # x, y, z, w
+            path[f] = data.oMi[model.njoints - 1].translation
+        return out, path
+
+    reach = sum(np.linalg.norm(model.jointPlacements[i].translation) for i in range(1, model.njoints))
+    return ArmGeometry(shapes, poses, planar=False, size=max(float(reach), 0.2))
+
+
+#: bump when the cached layout or the decimation changes
+CACHE_VERSION = 1
+
+
+def _cache_file(plant) -> Path:
+    """Where the decimated visual model of ``plant``'s URDF is kept: keyed by the URDF's path and
+    bytes, the locked joints and :data:`CACHE_VERSION` (``FXSMC_CACHE_DIR``, else the user's cache
+    folder)."""
+    root = os.environ.get("FXSMC_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "fxsmc")
+    digest = hashlib.sha256()
+    for part in (str(CACHE_VERSION), str(MAX_TRIANGLES), os.path.abspath(plant.urdf), repr(plant.locked_joints)):
+        digest.update(part.encode())
+    digest.update(Path(plant.urdf).read_bytes())
+    return Path(root) / "replay" / f"{digest.hexdigest()[:32]}.npz"
+
+
+def _visual(plant) -> dict:
+    """The visual model after locking: per shape, its parent joint's name ('' for the world),
+    its placement in that joint's frame (4 x 4) and the decimated shape; from the disk cache
+    when the URDF was read before (loading and decimating the Panda's meshes takes about 1 s)."""
+    path = _cache_file(plant)
+    if path.is_file():
+        try:
+            return _read_cache(path)
+        except (OSError, ValueError, KeyError):  # a truncated or foreign file: read the URDF again
+            pass
+    visual = _read_urdf(plant)
+    try:
+        _write_cache(path, visual)
+    except OSError:  # a read-only cache folder costs time, not correctness
+        pass
+    return visual
+
+
+def _read_urdf(plant) -> dict:
     import coal
     import pinocchio as pin
 
@@ -112,33 +181,34 @@ def _robot(plant) -> ArmGeometry:
             q_ref[j.idx_q:j.idx_q + j.nq] = (math.cos(value), math.sin(value)) if j.nq == 2 else value
             ids.append(jid)
         model, visual = pin.buildReducedModel(full, visual, ids, q_ref)
-    data, gdata = model.createData(), pin.GeometryData(visual)
-    names = [model.names[i] for i in range(1, model.njoints)]
-    if names != list(plant.joint_names):
-        raise ValueError(f"the visual model's joints {names} differ from the plant's {list(plant.joint_names)}")
+    return dict(shapes=shapes, parents=[model.names[g.parentJoint] if g.parentJoint else "" for g in visual.geometryObjects],
+                placements=np.array([g.placement.homogeneous for g in visual.geometryObjects]).reshape(-1, 4, 4))
 
-    def poses(q):
-        q = np.asarray(q, dtype=float)
-        out = np.zeros((len(q), len(shapes), 7), dtype=np.float32)
-        path = np.zeros((len(q), 3), dtype=np.float32)
-        config = pin.neutral(model)
-        for f, row in enumerate(q):
-            for i in range(1, model.njoints):
-                j = model.joints[i]
-                if j.nq == 2:  # continuous joint: (cos, sin) of the angle
-                    config[j.idx_q:j.idx_q + 2] = (math.cos(row[i - 1]), math.sin(row[i - 1]))
-                else:
-                    config[j.idx_q] = row[i - 1]
-            pin.forwardKinematics(model, data, config)
-            pin.updateGeometryPlacements(model, data, visual, gdata)
-            for k, placement in enumerate(gdata.oMg):
-                out[f, k, :3] = placement.translation
-                out[f, k, 3:] = pin.Quaternion(placement.rotation).coeffs()  # x, y, z, w
-            path[f] = data.oMi[model.njoints - 1].translation
-        return out, path
 
-    reach = sum(np.linalg.norm(model.jointPlacements[i].translation) for i in range(1, model.njoints))
-    return ArmGeometry(shapes, poses, planar=False, size=max(float(reach), 0.2))
+def _write_cache(path: Path, visual: dict) -> None:
+    from .._io import atomic_write
+
+    arrays = dict(parents=np.array(visual["parents"], dtype=str), placements=visual["placements"],
+                  colors=np.array([s.color for s in visual["shapes"]], dtype=float).reshape(-1, 3))
+    for k, s in enumerate(visual["shapes"]):
+        if s.box is not None:
+            arrays[f"box_{k}"] = np.array(s.box, dtype=float)
+        else:
+            arrays[f"positions_{k}"], arrays[f"indices_{k}"] = s.positions, s.indices
+    atomic_write(path, lambda fh: np.savez(fh, **arrays), mode="wb")
+
+
+def _read_cache(path: Path) -> dict:
+    with np.load(path) as z:
+        colors = z["colors"]
+        shapes = []
+        for k in range(len(colors)):
+            color = tuple(float(c) for c in colors[k])
+            if f"box_{k}" in z:
+                shapes.append(Shape(color, box=tuple(float(x) for x in z[f"box_{k}"])))
+            else:
+                shapes.append(Shape(color, positions=z[f"positions_{k}"], indices=z[f"indices_{k}"]))
+        return dict(shapes=shapes, parents=[str(p) for p in z["parents"]], placements=z["placements"])
 
 
 def _shape(g, loader) -> Shape:
