@@ -78,9 +78,10 @@ def write_report(out, scenario=None, results=None, carried=None) -> list[str]:
                         anchor="scenario"))
     files = sorted((set(folder.names()) | set(written)) - _HIDDEN)
     body.append(section("Data files", links(files), anchor="files"))
+    html = "\n".join(body)
     nav = "<nav>" + "".join(f'<a href="#{a}">{esc(t)}</a>' for a, t in
-                            (("replay", "replay"), ("figures", "figures"), ("scenario", "scenario"),
-                             ("files", "files"))) + "</nav>"
+                            (("replay", "the arm moving"), ("figures", "figures"), ("scenario", "scenario"),
+                             ("files", "data files")) if f'id="{a}"' in html) + "</nav>"
     name = Path(scenario).name if scenario is not None else folder.paths[-1].name
     page = document(f"{title}: {name if name and not name.startswith('.') else 'output set'}", [nav, *body])
     from .._io import write_text
