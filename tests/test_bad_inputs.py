@@ -54,7 +54,8 @@ def test_extreme_valid_input_runs_or_diverges_with_a_whole_output_set(tmp_path, 
     res = run_cli(["simulate", write_scenario(tmp_path / "s.toml", doc), "--out", out])
     assert res.exit_code in (0, 1), res.output
     metrics = json.loads((out / "metrics.json").read_text())  # strict JSON: no NaN or Infinity
-    assert {p.name for p in out.iterdir()} == {"metrics.json", "trajectory.csv", "tracking_error.png", "torque.png", MARKER}
+    assert {p.name for p in out.iterdir()} - {"replay.html"} == {"metrics.json", "trajectory.csv", "tracking_error.png",
+                                                                 "torque.png", "report.html", "scenario.toml", MARKER}
     if res.exit_code == 0:
         assert metrics["status"] == "ok" and metrics["nonfinite"] == []
     else:

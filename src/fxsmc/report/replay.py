@@ -37,18 +37,33 @@ def frame_indices(samples: int, max_frames: int = MAX_FRAMES) -> np.ndarray:
     return np.unique(np.round(np.linspace(0, samples - 1, max_frames)).astype(int))
 
 
+def _hold_finite(q: np.ndarray) -> np.ndarray:
+    """``q`` with each row holding a NaN or inf replaced by the last finite row (a diverged run
+    stops where it left the numbers; before any finite row, zeros)."""
+    out = q.copy()
+    last = np.zeros(q.shape[1])
+    for k, row in enumerate(q):
+        if np.all(np.isfinite(row)):
+            last = row
+        else:
+            out[k] = last
+    return out
+
+
 def replay_data(geo: ArmGeometry, t: np.ndarray, runs: dict[str, np.ndarray], reference: np.ndarray,
                 title: str) -> dict:
     """The page's data: ``runs`` maps a name to joint positions (samples, n) at times ``t``;
     ``reference`` is q_d at the same times."""
     keep = frame_indices(len(t))
+    runs = {name: _hold_finite(np.asarray(q, dtype=float)[keep]) for name, q in runs.items()}
+    reference = _hold_finite(np.asarray(reference, dtype=float)[keep])
     arms = []
     single = len(runs) == 1
     for k, (name, q) in enumerate(runs.items()):
-        poses, path = geo.poses(np.asarray(q)[keep])
+        poses, path = geo.poses(q)
         arms.append(dict(name=name, color=None if single else COLORS[k % len(COLORS)], ghost=False,
                          poses=_b64(poses), path=_b64(path)))
-    poses, path = geo.poses(np.asarray(reference)[keep])
+    poses, path = geo.poses(reference)
     arms.append(dict(name="reference q_d", color=GHOST, ghost=True, poses=_b64(poses), path=_b64(path)))
     shapes = []
     for s in geo.shapes:
