@@ -24,7 +24,7 @@ from fxsmc.scenario import BOOL, GAIN, INTEGER, NUMBER, NUMBERS, SCHEMA, STRING,
 from _toml import dumps
 
 MAX_STEPS = 800
-SET = {"metrics.json", "trajectory.csv", "tracking_error.png", "torque.png", MARKER}
+SET = {"metrics.json", "trajectory.csv", "tracking_error.png", "torque.png", "report.html", "scenario.toml", MARKER}
 def fuzz(examples: int) -> settings:
     """``FXSMC_FUZZ_SCALE=10`` runs ten times as many examples (a deeper local search)."""
     return settings(max_examples=examples * int(os.environ.get("FXSMC_FUZZ_SCALE", "1")), deadline=None,
@@ -157,7 +157,7 @@ def check_cli(content: bytes) -> None:
         if res.exit_code == 2:
             assert "error:" in res.output and not out.exists(), res.output
             return
-        assert {p.name for p in out.iterdir()} == SET, res.output
+        assert {p.name for p in out.iterdir()} - {"replay.html"} == SET, res.output
         metrics = json.loads((out / "metrics.json").read_text(), parse_constant=lambda c: math.nan)
         if res.exit_code == 0:
             assert metrics["status"] == "ok" and metrics["nonfinite"] == [], f"{metrics}\n{content!r}"
