@@ -67,7 +67,8 @@ def tuned(tmp_path_factory):
 def test_outputs_and_public_keys(tuned):
     _, out, report = tuned
     assert {"trials", "feasible", "pareto", "chosen", "held_out"} <= report.keys()
-    assert {p.name for p in out.iterdir() if not p.name.startswith(".")} == {"tune.json", "pareto.png", "best.toml", "study.db"}
+    assert {p.name for p in out.iterdir() if not p.name.startswith(".")} == {"tune.json", "pareto.png", "best.toml", "study.db",
+                                                                                "report.html", "scenario.toml"}
     assert report["trials"] == 10 and 0 < report["feasible"] < 10  # the limit bites: not a vacuous constraint
     assert report["chosen"]["params"] in [p["params"] for p in report["pareto"]]
     assert set(report["chosen"]["objectives"]) == {"settling_time", "chattering"}

@@ -96,8 +96,8 @@ def test_verify_json_agrees_with_runs_csv_and_each_row_with_simulate(scenario, t
     out = tmp_path / "out"
     s = verify(scenario(), out)
     files = sorted(p.name for p in out.iterdir() if not p.name.startswith("."))
-    assert files == ["peak_torque_vs_error.png", "runs.csv", "settling_histogram.png", "settling_vs_error.png",
-                     "verify.json"]
+    assert files == ["peak_torque_vs_error.png", "report.html", "runs.csv", "scenario.toml", "settling_histogram.png",
+                     "settling_vs_error.png", "verify.json"]
     data = json.loads((out / "verify.json").read_text())
     for key in ("starts", "settled_fraction", "settling_time", "bound", "worst", "peak_torque",
                 "throughput_traj_steps_per_s", "wall_time_s"):
