@@ -82,7 +82,7 @@ def write_report(out, scenario=None, results=None, carried=None) -> list[str]:
     nav = "<nav>" + "".join(f'<a href="#{a}">{esc(t)}</a>' for a, t in
                             (("replay", "the arm moving"), ("figures", "figures"), ("scenario", "scenario"),
                              ("files", "data files")) if f'id="{a}"' in html) + "</nav>"
-    name = Path(scenario).name if scenario is not None else folder.paths[-1].name
+    name = Path(scenario).name if scenario is not None else Path(carried).name if carried is not None else ""
     page = document(f"{title}: {name if name and not name.startswith('.') else 'output set'}", [nav, *body])
     from .._io import write_text
 

@@ -225,14 +225,13 @@ def tune(f: Folder) -> list[str]:
 # --- reproduce, identify and anything else -------------------------------------------------------
 
 def reproduce(f: Folder) -> list[str]:
-    parts = []
-    if f.has("table3.json"):
-        rows = f.json("table3.json")
-        parts.append(section("Table 3 beside the paper", generic(rows, "table3.json"), anchor="table3"))
-    for name in f.names(".json"):
-        if name != "table3.json":
-            parts.append(section(name.removesuffix(".json").replace("_", " "), generic(f.json(name), name)))
-    return parts
+    """Table 3 first, then each experiment's numbers under what it reproduces (the registry's words)."""
+    from ..experiments import EXPERIMENTS
+
+    what = {f"{name.replace('-', '_')}.json": f"{name}: {text}" for name, (_, text) in EXPERIMENTS.items()}
+    names = sorted(f.names(".json"), key=lambda n: (n != "table3.json", n))
+    return [section(what.get(n, n.removesuffix(".json").replace("_", " ")), generic(f.json(n), n),
+                    anchor=n.removesuffix(".json")) for n in names]
 
 
 def generic_json(name: str) -> Callable[[Folder], list[str]]:
