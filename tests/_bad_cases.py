@@ -136,7 +136,7 @@ CASES: list[tuple[str, object, str]] = [
        "[sensor] velocity_cutoff_hz") for v in (0.0, -1.0, NAN, INF)],
     ("sensor cutoff without difference", {"sensor": {"velocity_cutoff_hz": 50.0}}, "[sensor] velocity_cutoff_hz"),
     # document level
-    ("unknown table", {"outputs": {}}, "unknown key 'outputs'"),
+    ("unknown table", {"outputs": {}}, "unknown table [outputs]"),
     ("table is a number", {"simulation": 5}, "simulation"),
     ("simulation unknown key", {"simulation": {"tfinal": 5.0}}, "[simulation] unknown key 'tfinal'"),
     ("TOML syntax", b"[simulation\nt_final = 1\n", "line 1"),

@@ -36,7 +36,7 @@ def test_example_scenario_builds_the_paper_setup():
         ({"reference": {"type": "chirp"}}, "[reference] type must be"),
         ({"disturbance": {"type": "paper", "frequency": "100"}}, "[disturbance] frequency must be one of"),
         ({"output": {"every": 0}}, "[output] every must be an integer >= 1"),
-        ({"outputs": {}}, "unknown key 'outputs'"),
+        ({"outputs": {}}, "unknown table [outputs]"),
         ({"controller": {"include_b1": 1}}, "unknown key 'include_b1'"),
     ],
 )

@@ -16,23 +16,53 @@ import math
 from pathlib import Path
 
 from .controllers import CONTROLLERS
-from .scenario import Scenario, ScenarioError, build
+from .scenario import SCHEMA, Context, Scenario, ScenarioError, Table, build, checked
 from .simulation import SimulationDiverged, SimulationResult
 
 DEFAULT_LAWS = ("fcfsmc", "fixed-tsmc", "sfsmc", "nftsmc", "pd-gravity")
 
 
+def check_controllers_table(table: dict, ctx: Context) -> None:
+    """``[controllers.NAME]``: each NAME a law, each sub-table that law's keys (checked as in
+    ``[controller]``, used by this run or not). The law is the table's name: a ``type`` key
+    would label one law's results with another's name, so it is refused."""
+    for name, sub in table.items():
+        if name not in CONTROLLERS:
+            raise ScenarioError(f"[controllers.{name}] is not a law; valid: {', '.join(CONTROLLERS)}")
+        if not isinstance(sub, dict):
+            raise ScenarioError(f"[controllers.{name}] must be a table of {name}'s gains, got {type(sub).__name__} {sub!r}")
+        if "type" in sub:
+            raise ScenarioError(f"[controllers.{name}] type: the law of this table is its name, {name!r}; remove "
+                                f"type = {sub['type']!r} (to run that law, name it in --controllers)")
+        variant = SCHEMA["controller"].variants()[name]
+        checked(f"controllers.{name}", sub, variant.keys, ctx, f" for {name}")
+
+
+#: the [controllers] table, declared for the scenario reader (fxsmc.scenario.COMMAND_TABLES)
+TABLE = Table(keys=None, check=check_controllers_table)
+
+
+def parse_controllers(option: str) -> list[str]:
+    """``--controllers``: a comma list of distinct law names."""
+    names = [c.strip() for c in option.split(",")]
+    if not option.strip() or not all(names):
+        raise ScenarioError(f"--controllers must be a comma-separated list of law names ({', '.join(CONTROLLERS)}) "
+                            f"without empty entries, got {option!r}")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ScenarioError(f"--controllers names {', '.join(map(repr, twice))} more than once: {option!r}")
+    return names
+
+
 def law_scenarios(sc: Scenario, names) -> dict[str, Scenario]:
-    """One checked scenario per law name."""
+    """One checked scenario per law name (the [controllers] tables are checked by the reader)."""
+    names = list(names)
     unknown = [n for n in names if n not in CONTROLLERS]
     if unknown:
         raise ScenarioError(f"--controllers: unknown law(s) {unknown}; valid: {', '.join(CONTROLLERS)}")
+    if not names or len(set(names)) != len(names):
+        raise ScenarioError(f"--controllers must name each law once, at least one, got {names}")
     overrides = sc.tables.get("controllers", {})
-    for name, table in overrides.items():
-        if name not in CONTROLLERS:
-            raise ScenarioError(f"[controllers.{name}] is not a law; valid: {', '.join(CONTROLLERS)}")
-        if not isinstance(table, dict):
-            raise ScenarioError(f"[controllers.{name}] must be a table")
     shared = {k: v for k, v in sc.document.get("controller", {}).items() if k != "type"}
     out = {}
     for name in names:

@@ -9,13 +9,23 @@ table is one declaration. Lengths come from the plant's n, never a fixed 2.
 Every error is a :class:`ScenarioError` (a :class:`~fxsmc.ParameterError`) whose message starts
 with the table and key: ``[simulation] dt must be > 0, got -1``. The run's arguments go through
 the same checks as :func:`~fxsmc.simulate` (:mod:`fxsmc.simulation.checks`), so a scenario that
-builds also runs.
+builds also runs, and are kept on the scenario with every default filled in
+(:attr:`Scenario.simulation`): consumers read them there and keep no defaults of their own.
+
+This is the one reader of scenario files for every command: :func:`read_document` reads the
+file (UTF-8, with or without a byte-order mark) and makes every file name it holds (keys of kind
+``path``: ``[plant] urdf``, ``[reference] file``) absolute against the file's folder, so the
+mapping builds the same from any working folder and in any worker process. Tables that only a
+command reads (``[verify]``, ``[tune]``, ``[controllers.NAME]``) are declared in
+:data:`COMMAND_TABLES` with the module that declares their keys; any other table is refused.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
+import os
 import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -44,9 +54,11 @@ class ScenarioError(ParameterError):
 # Schema
 # ---------------------------------------------------------------------------------------------
 
-NUMBER, INTEGER, STRING, BOOL, NUMBERS, GAIN, TABLE = "number", "integer", "string", "bool", "numbers", "gain", "table"
+NUMBER, INTEGER, STRING, BOOL, NUMBERS, GAIN, TABLE, PATH = ("number", "integer", "string", "bool", "numbers", "gain",
+                                                             "table", "path")
 _KIND_WORDS = {NUMBER: "a number", INTEGER: "an integer", STRING: "a string", BOOL: "true or false",
-               NUMBERS: "a list of numbers", GAIN: "a number or a list of numbers, one per joint", TABLE: "a table"}
+               NUMBERS: "a list of numbers", GAIN: "a number or a list of numbers, one per joint", TABLE: "a table",
+               PATH: "a file name (a non-empty string; relative to the scenario file's folder)"}
 
 
 @dataclass(frozen=True)
@@ -73,12 +85,17 @@ class Variant:
 
 @dataclass(frozen=True)
 class Table:
-    """A TOML table: plain keys, or a selector key with a default and its variants."""
+    """A TOML table: plain keys, or a selector key with a default and its variants.
+
+    A command's table may instead give ``check(data, ctx)``, called once the plant and the
+    controller are built (``ctx`` holds n and the nominal model), for contents the key kinds
+    cannot describe (``[controllers.NAME]``: one law's keys per sub-table)."""
 
     keys: Mapping[str, Key] = field(default_factory=dict)
     selector: str | None = None
     default: str | None = None
     variants: Callable[[], Mapping[str, Variant]] | None = None
+    check: Callable[[dict, "Context"], None] | None = None
 
 
 @dataclass
@@ -108,7 +125,7 @@ def _plant_variant(true: dict, nominal: dict, q0: tuple[float, ...]) -> Variant:
 
 
 ROBOT_KEYS = {
-    "robot": Key(STRING), "urdf": Key(STRING), "locked_joints": Key(TABLE), "armature": Key(GAIN),
+    "robot": Key(STRING), "urdf": Key(PATH), "locked_joints": Key(TABLE), "armature": Key(GAIN),
     "payload_mass": Key(NUMBER), "payload_com": Key(NUMBERS), "mass_scale": Key(NUMBER),
     "friction_viscous": Key(GAIN), "friction_coulomb": Key(GAIN), "friction_smoothing": Key(NUMBER),
 }
@@ -196,7 +213,7 @@ def _reference_variants() -> dict[str, Variant]:
                             "duration": Key(NUMBER)},
                            lambda data, ctx: quintic_reference(data["start"], data["goal"], data["duration"]),
                            required=("start", "goal", "duration")),
-        "table": Variant({"file": Key(STRING), "smoothing": Key(NUMBER)}, _table_reference, required=("file",)),
+        "table": Variant({"file": Key(PATH), "smoothing": Key(NUMBER)}, _table_reference, required=("file",)),
     }
 
 
@@ -218,8 +235,14 @@ def _disturbance_variants() -> dict[str, Variant]:
 
 #: who integrates the true plant: fxsmc's compiled loop, or MuJoCo (extra `mujoco`, robots only)
 ENGINES = ("compiled", "mujoco")
-#: tables read by the commands that use them (fxsmc compare, verify, tune), which check their keys
-COMMAND_TABLES = ("controllers", "verify", "tune")
+#: tables that only a command reads, not the run: name -> the module that declares it (its
+#: ``TABLE``, a :class:`Table`; a module without one checks the table's contents itself). A new
+#: command's table is one line here; the module is imported only when a document holds the table.
+COMMAND_TABLES: dict[str, str] = {
+    "controllers": "fxsmc.compare",
+    "verify": "fxsmc.verify.config",
+    "tune": "fxsmc.tune.config",
+}
 
 SCHEMA: dict[str, Table] = {
     "plant": Table(selector="model", default="two-link", variants=_plant_variants),
@@ -247,6 +270,19 @@ def scenario_name(key: str) -> str:
     return _SCENARIO_NAMES.get(key, f"[simulation] {key}")
 
 
+def declare_table(name: str, table: Table) -> None:
+    """Declare a table of the run (read by every command, built into the closed loop) from the
+    module that owns it; its keys are then checked like every other table's."""
+    if name in SCHEMA or name in COMMAND_TABLES:
+        raise ValueError(f"scenario table [{name}] is declared twice")  # a bug in fxsmc, not an input error
+    SCHEMA[name] = table
+
+
+def command_table(name: str) -> Table:
+    """The declaration of the command table ``name`` (free-form when its module declares none)."""
+    return getattr(importlib.import_module(COMMAND_TABLES[name]), "TABLE", None) or Table(keys=None)
+
+
 # ---------------------------------------------------------------------------------------------
 # Loading and building
 # ---------------------------------------------------------------------------------------------
@@ -260,6 +296,7 @@ class Scenario:
     controller: Controller
     reference: Signal
     disturbance: Signal
+    #: simulate()'s run arguments, validated, every default filled in (see :func:`_run_settings`)
     simulation: dict = field(default_factory=dict)
     sensor: Sensor | None = None
     output_every: int = DEFAULT_EVERY
@@ -294,6 +331,14 @@ MUJOCO_KEYS = ("q0", "dq0", "t_final", "dt", "control_period", "torque_limit", "
 def load(path: str | Path) -> Scenario:
     """Read and build a scenario file; every failure is a :class:`ScenarioError` naming the file."""
     path = Path(path)
+    return build(read_document(path), base_dir=path.parent)
+
+
+def read_document(path: str | Path) -> dict:
+    """The parsed scenario file, every file name in it (the schema's ``path`` keys) made absolute
+    against the file's folder. A UTF-8 byte-order mark (many editors write one) is skipped; every
+    failure is a :class:`ScenarioError` naming the file."""
+    path = Path(path)
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
@@ -303,7 +348,7 @@ def load(path: str | Path) -> Scenario:
     except (OSError, ValueError) as exc:  # permissions, a name too long, a NUL byte
         raise ScenarioError(f"cannot read scenario file {path!s}: {getattr(exc, 'strerror', None) or exc}") from None
     try:
-        text = raw.decode("utf-8")
+        text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         line = raw[: exc.start].count(b"\n") + 1
         raise ScenarioError(f"{path}: not UTF-8 text: byte {exc.start} (line {line}) is 0x{raw[exc.start]:02x}; "
@@ -312,16 +357,48 @@ def load(path: str | Path) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-    return build(data, base_dir=path.parent)
+    return resolve_paths(data, path.parent)
+
+
+def resolve_paths(data: dict, base_dir: str | Path) -> dict:
+    """``data`` with every relative file name of a ``path`` key joined to ``base_dir`` (made
+    absolute); values of the wrong kind are left for :func:`build` to refuse."""
+    base = Path(os.path.abspath(base_dir))
+    out = dict(data)
+    for name, spec in SCHEMA.items():
+        table = data.get(name)
+        if not isinstance(table, dict):
+            continue
+        keys = spec.keys
+        if spec.selector is not None:
+            choice = table.get(spec.selector, spec.default)
+            variant = spec.variants().get(choice) if isinstance(choice, str) else None
+            keys = variant.keys if variant is not None else {}
+        out[name] = _resolved(table, keys, base)
+    return out
+
+
+def _resolved(table: dict, keys: Mapping[str, Key], base: Path) -> dict:
+    out = dict(table)
+    for key, value in table.items():
+        spec = keys.get(key)
+        if spec is None:
+            continue
+        if spec.kind == PATH and isinstance(value, str) and value and "\0" not in value:
+            out[key] = str(base / value)  # an absolute value stays as it is (pathlib's join)
+        elif spec.kind == TABLE and spec.keys and isinstance(value, dict):
+            out[key] = _resolved(value, spec.keys, base)
+    return out
 
 
 def build(data: dict, base_dir: str | Path = ".") -> Scenario:
-    """Build a scenario from a parsed TOML mapping, checking every table and key."""
+    """Build a scenario from a parsed TOML mapping, checking every table and key; relative file
+    names start at ``base_dir`` (:func:`read_document` has already made a file's absolute)."""
     if not isinstance(data, dict):
         raise ScenarioError(f"a scenario is a TOML document of tables, got {type(data).__name__}")
     for name, value in data.items():
         if name not in SCHEMA and name not in COMMAND_TABLES:
-            raise ScenarioError(f"unknown key {name!r}; valid tables: {', '.join((*SCHEMA, *COMMAND_TABLES))}")
+            raise ScenarioError(f"unknown table [{name}]; valid tables: {', '.join((*SCHEMA, *COMMAND_TABLES))}")
         if not isinstance(value, dict):
             raise ScenarioError(f"[{name}] must be a table, got {_got(value)}")
     ctx = Context(base_dir=Path(base_dir))
@@ -329,16 +406,16 @@ def build(data: dict, base_dir: str | Path = ".") -> Scenario:
     controller = _build_selected("controller", data.get("controller", {}), ctx)
     reference = _build_selected("reference", data.get("reference", {}), ctx)
     disturbance = _build_selected("disturbance", data.get("disturbance", {}), ctx)
-    sim = _checked("simulation", data.get("simulation", {}), SCHEMA["simulation"].keys, ctx)
+    sim = checked("simulation", data.get("simulation", {}), SCHEMA["simulation"].keys, ctx)
     engine = sim.pop("engine", "compiled")
     # default start: the paper's for its arms, on the reference for a robot
     sim.setdefault("q0", list(ctx.default_q0) if ctx.default_q0 else reference.evaluate(sim.get("t0", 0.0))[0].tolist())
-    sensor_data = _checked("sensor", data.get("sensor", {}), SCHEMA["sensor"].keys, ctx)
+    sensor_data = checked("sensor", data.get("sensor", {}), SCHEMA["sensor"].keys, ctx)
     try:
         sensor = Sensor(**sensor_data) if sensor_data else None
     except ValueError as exc:
         raise ScenarioError(f"[sensor] {exc}") from None
-    every = _checked("output", data.get("output", {}), SCHEMA["output"].keys, ctx).get("every", DEFAULT_EVERY)
+    every = checked("output", data.get("output", {}), SCHEMA["output"].keys, ctx).get("every", DEFAULT_EVERY)
     try:
         run = check_run(ctx.n, **sim, sensor=sensor, keep_every=every, continuous_law=controller.is_continuous,
                         law_name=controller.name, name=scenario_name)
@@ -351,17 +428,39 @@ def build(data: dict, base_dir: str | Path = ".") -> Scenario:
         raise ScenarioError(str(exc)) from None
     if engine == "mujoco":
         _check_mujoco(plant, sim, sensor)
+    for name in COMMAND_TABLES:
+        if name in data:
+            check = command_table(name).check
+            if check is not None:
+                check(data[name], ctx)
     tables = {name: data[name] for name in COMMAND_TABLES if name in data}
-    return Scenario(plant, controller, reference, disturbance, sim, sensor, every, engine, tables,
+    return Scenario(plant, controller, reference, disturbance, _run_settings(run, sim), sensor, every, engine, tables,
                     tuple(_limit_warnings(plant, reference, run.t0, run.t_final)), data, Path(base_dir))
+
+
+def _run_settings(run, given: dict) -> dict:
+    """The run's keyword arguments of :func:`~fxsmc.simulate`, every default filled in (from
+    the validated ``run``): what every consumer reads, so that none keeps defaults of its own.
+    ``control_period`` is None for 'dopri5' (the law runs in continuous time) and ``torque_limit``
+    None without a limit; rtol, atol and max_steps are present for 'dopri5' only."""
+    sim = dict(given)
+    sim.update(t0=run.t0, t_final=run.t_final, dt=run.dt, integrator=run.integrator, q0=run.q0.tolist(),
+               dq0=run.dq0.tolist(), settling_threshold=run.settling_threshold, divergence_limit=run.divergence_limit)
+    sim.setdefault("torque_limit", None)
+    if run.integrator == "dopri5":
+        sim.update(control_period=None, rtol=run.rtol, atol=run.atol, max_steps=run.max_steps)
+    else:
+        sim["control_period"] = run.control_period
+    return sim
 
 
 def _check_mujoco(plant, sim: dict, sensor) -> None:
     if plant.kind != PLANT_ROBOT:
         raise ScenarioError("[simulation] engine 'mujoco' needs [plant] model = 'robot' (MuJoCo reads the URDF)")
-    ignored = sorted(set(sim) - set(MUJOCO_KEYS))
+    ignored = sorted(k for k in set(sim) - set(MUJOCO_KEYS) if not (k == "integrator" and sim[k] == "rk4"))
     if ignored or sensor is not None:
-        raise ScenarioError(f"[simulation] engine 'mujoco' integrates with RK4 at dt and has no sensor model; remove "
+        raise ScenarioError(f"[simulation] engine 'mujoco' integrates with RK4 at dt (integrator 'rk4') and has no "
+                            "sensor model; remove "
                             f"{', '.join([*ignored, *(['[sensor]'] if sensor is not None else [])])}")
     try:
         import mujoco  # noqa: F401  (only whether the extra is installed)
@@ -397,14 +496,14 @@ def _build_selected(table: str, data: dict, ctx: Context):
         raise ScenarioError(f"[{table}] {spec.selector} must be one of {', '.join(map(repr, variants))}, got {_got(choice)}")
     variant = variants[choice]
     values = {k: v for k, v in data.items() if k != spec.selector}
-    values = _checked(table, values, variant.keys, ctx, f" for {spec.selector} {choice!r}", spec.selector)
+    values = checked(table, values, variant.keys, ctx, f" for {spec.selector} {choice!r}", spec.selector)
     for key in variant.required:
         if key not in values:
             raise ScenarioError(f"[{table}] {key} is required for {spec.selector} {choice!r}")
     return variant.build(values, ctx)
 
 
-def _checked(table: str, data: dict, keys: Mapping[str, Key], ctx: Context, which: str = "", selector: str | None = None) -> dict:
+def checked(table: str, data: dict, keys: Mapping[str, Key], ctx: Context, which: str = "", selector: str | None = None) -> dict:
     """The table's values after checking that every key is known and of the declared kind."""
     for key, value in data.items():
         if key not in keys:
@@ -420,12 +519,13 @@ def _check_value(table: str, key: str, value, spec: Key, ctx: Context) -> None:
         if not isinstance(value, dict):
             raise ScenarioError(f"{where} must be a table, got {_got(value)}")
         if spec.keys is not None:  # None: a free-form table checked by its builder
-            _checked(f"{table}.{key}", value, spec.keys, ctx)
+            checked(f"{table}.{key}", value, spec.keys, ctx)
         return
     if spec.kind == GAIN and not isinstance(value, list):
         spec = dataclasses.replace(spec, kind=NUMBER)
     ok = {NUMBER: _is_number, INTEGER: lambda v: isinstance(v, int) and not isinstance(v, bool),
           STRING: lambda v: isinstance(v, str), BOOL: lambda v: isinstance(v, bool),
+          PATH: lambda v: isinstance(v, str) and v.strip() != "" and "\0" not in v,
           NUMBERS: lambda v: isinstance(v, list) and all(map(_is_number, v)),
           GAIN: lambda v: isinstance(v, list) and all(map(_is_number, v))}[spec.kind](value)
     if not ok:

@@ -8,6 +8,11 @@ non-finite input it returns a nonzero code and writes a safe torque instead:
   compensation (it holds the arm where it is), saturated.
 * ``P_E_NONFINITE_TORQUE`` (3): every input is finite but the law's torque is not (overflow
   at extreme inputs). τ = G0(q), saturated.
+* ``P_E_NONFINITE_GRAVITY`` (4): code 2 or 3, and G0(q) is not finite either (finite but huge
+  q: ``cos(q1 + q2)`` of 1e308 + 1e308, the lever arm of a prismatic joint). τ = 0.
+
+So τ is finite for every input, of every law and plant: the guard is here, in the wrapper every
+law goes through, not in each law's C.
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ from .functions_c import C_FUNCTIONS
 from .model_c import FIELDS, GRAVITY_FIELDS, constants, gravity_function, terms_function
 from .robot_c import is_robot, law_model
 
-ERROR_CODES = {"OK": 0, "E_NONFINITE_Q": 1, "E_NONFINITE_INPUT": 2, "E_NONFINITE_TORQUE": 3}
+ERROR_CODES = {"OK": 0, "E_NONFINITE_Q": 1, "E_NONFINITE_INPUT": 2, "E_NONFINITE_TORQUE": 3, "E_NONFINITE_GRAVITY": 4}
 
 
 def header(t: Target, n: int, description: str, torque_limit) -> str:
@@ -38,6 +43,7 @@ def header(t: Target, n: int, description: str, torque_limit) -> str:
 #define {M}_E_NONFINITE_Q 1       /* q has a NaN or an infinity: tau = 0 */
 #define {M}_E_NONFINITE_INPUT 2   /* t, dq, qd, dqd or ddqd has one: tau = G0(q), the nominal gravity, saturated */
 #define {M}_E_NONFINITE_TORQUE 3  /* inputs finite, torque not (overflow): tau = G0(q), saturated */
+#define {M}_E_NONFINITE_GRAVITY 4 /* code 2 or 3 and G0(q) not finite either (huge q): tau = 0 */
 
 /* One evaluation of the law at time t (s): joint positions q (rad), velocities dq (rad/s), the
    reference qd, dqd, ddqd; writes the joint torques tau (N m). {limit}.
@@ -106,26 +112,37 @@ static int all_finite(const real x[N])
     return 1;
 }}
 
+static void zero_torque(real tau[N])
+{{
+    int i;
+    for (i = 0; i < N; ++i)
+        tau[i] = R(0.0);
+}}
+
+/* the safe torque G0(q), saturated, and the code; zero torque when even G0(q) is not finite */
+static int safe_torque(const real q[N], real tau[N], int code)
+{{
+    nom_gravity(q, tau);
+    if (!all_finite(tau)) {{
+        zero_torque(tau);
+        return {M}_E_NONFINITE_GRAVITY;
+    }}
+    saturate(tau);
+    return code;
+}}
+
 int {P}_control(real t, const real q[N], const real dq[N], const real qd[N], const real dqd[N],
 {" " * (len(P) + 13)}const real ddqd[N], real tau[N])
 {{
-    int i;
     if (!all_finite(q)) {{
-        for (i = 0; i < N; ++i)
-            tau[i] = R(0.0);
+        zero_torque(tau);
         return {M}_E_NONFINITE_Q;
     }}
-    if (!isfinite(t) || !all_finite(dq) || !all_finite(qd) || !all_finite(dqd) || !all_finite(ddqd)) {{
-        nom_gravity(q, tau);
-        saturate(tau);
-        return {M}_E_NONFINITE_INPUT;
-    }}
+    if (!isfinite(t) || !all_finite(dq) || !all_finite(qd) || !all_finite(dqd) || !all_finite(ddqd))
+        return safe_torque(q, tau, {M}_E_NONFINITE_INPUT);
     law_torque(q, dq, qd, dqd, ddqd, tau);
-    if (!all_finite(tau)) {{
-        nom_gravity(q, tau);
-        saturate(tau);
-        return {M}_E_NONFINITE_TORQUE;
-    }}
+    if (!all_finite(tau))
+        return safe_torque(q, tau, {M}_E_NONFINITE_TORQUE);
     saturate(tau);
     return {M}_OK;
 }}

@@ -21,6 +21,7 @@ from .._validation import ParameterError, check_finite, check_greater, check_non
 from .base import Plant
 from .rigid_body import robot_forward, robot_inverse, robot_terms, robot_workspace_size
 from .robot_model import joint_kind, pack_model
+from .urdf_check import check_urdf
 
 from .._kinds import PLANT_ROBOT as ROBOT
 
@@ -223,6 +224,7 @@ class RobotArm(Plant):
                   mass_scale: float = 1.0, friction_viscous=0.0, friction_coulomb=0.0,
                   friction_smoothing: float = 1e-2, name: str | None = None) -> "RobotArm":
         """An arm from a URDF file; ``locked_joints`` are names (fixed at 0) or name -> value."""
+        check_urdf(path, locked_joints, armature)  # what Pinocchio accepts silently, named (fxsmc.plants.urdf_check)
         model = load_urdf(path)
         model, pairs = lock_joints(model, locked_joints)
         model = canonical_model(model)

@@ -7,7 +7,6 @@ checked before anything is created, so an error leaves no file behind and no stu
 from __future__ import annotations
 
 import time
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,7 +14,7 @@ import numpy as np
 
 from .. import plotting
 from .._io import output_set, save_figure, write_json, write_text
-from ..scenario import ScenarioError, build
+from ..scenario import ScenarioError, build, read_document
 from . import study as st
 from .choose import choose
 from .config import TuneConfig, TuneError, parse_tune
@@ -44,12 +43,11 @@ class Plan:
 
 
 def read_scenario(path: Path) -> dict:
+    """The scenario mapping, file names absolute (fxsmc.scenario.read_document)."""
     try:
-        return tomllib.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise TuneError(f"scenario file not found: {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise TuneError(f"{path}: not valid TOML: {exc}") from None
+        return read_document(path)
+    except ScenarioError as exc:
+        raise TuneError(str(exc)) from None
 
 
 def plan(path: Path, out: Path, *, storage: str | None = None, prefer: str | None = None,

@@ -3,12 +3,11 @@ output set whole."""
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 
 
 from .._io import output_set
-from ..scenario import ScenarioError, build
+from ..scenario import ScenarioError, build, read_document
 from .config import VerifyError, parse
 from .report import summary, theorem2_bound, write_outputs
 from .batch_rows import run_chunk
@@ -20,13 +19,12 @@ DEFAULT_CHUNK = 500
 
 
 def read_scenario(path: Path) -> tuple[dict, dict]:
-    """(scenario mapping without [verify], the [verify] table)."""
+    """(scenario mapping without [verify], the [verify] table); its file names are absolute
+    (fxsmc.scenario.read_document), so the workers build it from any folder."""
     try:
-        data = tomllib.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise VerifyError(f"scenario file not found: {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise VerifyError(f"{path}: not valid TOML: {exc}") from None
+        data = read_document(path)
+    except ScenarioError as exc:
+        raise VerifyError(str(exc)) from None
     verify = data.pop("verify", None)
     return data, verify
 
