@@ -12,6 +12,8 @@ import math
 import re
 from dataclasses import dataclass
 
+from .._validation import ParameterError
+
 PRECISIONS = ("double", "float")
 MATH_FUNCTIONS = ("sqrt", "pow", "fabs", "exp", "log", "sin", "cos", "copysign")
 _BINARY = ("pow", "copysign")
@@ -21,17 +23,29 @@ _RESERVED = set("""auto break case char const continue default do double else en
 inline int long register restrict return short signed sizeof static struct switch typedef union unsigned
 void volatile while _Bool _Complex _Imaginary""".split())
 _IDENTIFIER = re.compile(r"[A-Za-z][A-Za-z0-9_]*\Z")
+#: C99 5.2.4.1 guarantees 31 significant characters in an external identifier: PREFIX_control
+MAX_PREFIX = 31 - len("_control")
 
 
-class ExportError(ValueError):
+class ExportError(ParameterError):
     """The scenario cannot be exported as asked; the message names the option or key."""
 
 
 def check_prefix(prefix: str) -> str:
-    """A prefix must be a C identifier that is not a keyword and not reserved (no leading '_')."""
+    """A prefix must be a C identifier that is not a keyword and not reserved (no leading '_'),
+    at most :data:`MAX_PREFIX` characters (so that two prefixes give two distinct external names
+    on any C99 linker), and in lower case: the macros are its capitals, so ``Arm`` and ``arm`` would both write ``ARM_N`` and
+    the header guard ``ARM_LAW_H`` (two laws in one program would not compile)."""
     if not isinstance(prefix, str) or not _IDENTIFIER.match(prefix) or prefix in _RESERVED:
         raise ExportError(f"--prefix must be a C identifier (a letter, then letters, digits or '_'; "
                           f"not a C keyword), got {prefix!r}")
+    if len(prefix) > MAX_PREFIX:
+        raise ExportError(f"--prefix must have at most {MAX_PREFIX} characters (PREFIX_control is an external C name, "
+                          f"and C99 guarantees 31 significant characters), got {len(prefix)}: {prefix[:40]!r}...")
+    if prefix != prefix.lower():
+        raise ExportError(f"--prefix must be lower case: the macros are its capitals, so {prefix!r} and "
+                          f"{prefix.lower()!r} would both write {prefix.upper()}_N and the header guard "
+                          f"{prefix.upper()}_LAW_H; got {prefix!r}")
     return prefix
 
 
