@@ -297,3 +297,292 @@ def test_every_public_parameter_is_documented(name):
 def test_parameter_error_is_exported():
     assert "ParameterError" in fxsmc.__all__ and issubclass(ScenarioError, fxsmc.ParameterError)
     assert issubclass(OutputError, fxsmc.ParameterError)
+
+
+# --- issue 18: one scenario reader, URDF, compare, bounds, output folders, signals, export-c -----
+
+SLIDER = (Path(__file__).parent / "test_export_finite.py").read_text().split('SLIDER_URDF = """', 1)[1].split('"""', 1)[0]
+
+
+def test_a_utf8_byte_order_mark_is_read(tmp_path):
+    plain, bom = tmp_path / "plain.toml", tmp_path / "bom.toml"
+    text = '[simulation]\nt_final = 0.5\n[controller]\ntype = "sfsmc"\n'
+    plain.write_text(text, encoding="utf-8")
+    bom.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    assert load(bom).simulation == load(plain).simulation and load(bom).controller == load(plain).controller
+
+
+def test_the_run_arguments_are_kept_with_their_defaults():
+    sim = build({}).simulation
+    assert sim == dict(t0=0.0, t_final=5.0, dt=1e-5, integrator="rk4", q0=[1.0, 1.5], dq0=[0.0, 0.0],
+                       control_period=1e-5, torque_limit=None, settling_threshold=1e-4, divergence_limit=1e6)
+    sim = build({"simulation": {"integrator": "dopri5", "t_final": 1.0}}).simulation
+    assert sim["control_period"] is None and sim["rtol"] > 0 and sim["atol"] > 0 and sim["max_steps"] >= 1
+
+
+def test_a_relative_reference_table_resolves_from_any_folder(tmp_path, monkeypatch):
+    """[reference] type = "table", file = "ref.csv" next to the scenario: simulate, verify (whose
+    workers rebuild the scenario from its mapping) and tune read it from another working folder."""
+    from fxsmc.verify.command import read_scenario
+
+    folder = tmp_path / "case"
+    folder.mkdir()
+    ts = np.linspace(0.0, 1.0, 101)
+    (folder / "ref.csv").write_text("t,q1,q2\n" + "".join(f"{t},{np.sin(t)},{1 + 0.5 * t}\n" for t in ts))
+    (folder / "s.toml").write_text('[reference]\ntype = "table"\nfile = "ref.csv"\n[simulation]\nt_final = 0.2\n'
+                                   "dt = 1e-3\n[verify]\nstarts = 4\nseed = 1\nq0 = [[0.0, 0.5], [0.5, 1.5]]\n"
+                                   "dq0 = [[0.0, 0.0], [0.0, 0.0]]\n")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    path = Path("..") / "case" / "s.toml"
+    assert load(path).reference.n == 2
+    data, table = read_scenario(path)
+    assert table["starts"] == 4 and build(data).reference.n == 2  # what each verify worker builds
+    assert Path(data["reference"]["file"]).is_absolute()
+    res = run_cli(["verify", path, "--out", tmp_path / "v"])
+    assert res.exit_code == 0, res.output
+    pytest.importorskip("optuna", reason="tune needs the tune extra")
+    from fxsmc.tune.command import plan
+
+    plan(path, tmp_path / "t")  # builds the scenario and its problems: the table is found
+
+
+def test_unknown_tables_are_refused_and_command_tables_declared():
+    from fxsmc.scenario import COMMAND_TABLES, command_table
+
+    with pytest.raises(ScenarioError, match=r"unknown table \[identify2\]; valid tables: .*verify, tune"):
+        build({"identify2": {}})
+    assert {"controllers", "verify", "tune"} <= set(COMMAND_TABLES)
+    assert command_table("controllers").check is not None  # fxsmc.compare declares [controllers.NAME]
+    build({"verify": {"anything": 1}, "tune": {"trials": 3}})  # read by their commands, accepted here
+
+
+def test_mujoco_engine_accepts_its_own_integrator():
+    pytest.importorskip("mujoco")
+    pytest.importorskip("pinocchio")
+    robot = {"model": "robot", "robot": "double_pendulum"}
+    sc = build({"plant": robot, "simulation": {"engine": "mujoco", "integrator": "rk4", "t_final": 0.1}})
+    assert sc.engine == "mujoco"
+    with pytest.raises(ScenarioError, match=r"engine 'mujoco' integrates with RK4.*remove integrator"):
+        build({"plant": robot, "simulation": {"engine": "mujoco", "integrator": "euler"}})
+
+
+URDF_MUTATIONS = [
+    ("mass that does not parse", ('<mass value="2.0"/>', '<mass value="heavy"/>'), "link 'l1' <inertial><mass> value='heavy'"),
+    ("inertia that does not parse", ('ixx="0.01"', 'ixx="abc"'), "link 'l2' <inertial><inertia> ixx='abc'"),
+    ("negative mass", ('<mass value="1.5"/>', '<mass value="-1.5"/>'), "link 'l2' <inertial><mass> value='-1.5': must be >= 0"),
+    ("mimic joint", ('<axis xyz="0 0.6 0.8"/>', '<axis xyz="0 0.6 0.8"/><mimic joint="j1"/>'), "joint 'j3' has <mimic joint='j1'>"),
+    ("lower above upper", ('lower="-2" upper="2"', 'lower="2" upper="-2"'), "joint 'j3' <limit lower='2' upper='-2'>: needs lower <= upper"),
+    ("zero axis", ('<axis xyz="0 0 1"/>', '<axis xyz="0 0 0"/>'), "joint 'j1' <axis xyz='0 0 0'>: a revolute joint needs a nonzero axis"),
+    ("axis that does not parse", ('<axis xyz="1 0 0"/>', '<axis xyz="1 0"/>'), "joint 'j2' <axis> xyz='1 0': must be 3 finite numbers"),
+    ("zero-inertia leaf", ('<mass value="0.8"/>', '<mass value="0"/>'), "joint 'j3' moves link(s) 'l3' with zero inertia"),
+    ("origin with nan", ('<origin xyz="0 0 0.1"/>', '<origin xyz="0 nan 0.1"/>'), "joint 'j1' <origin> xyz='0 nan 0.1'"),
+    ("not XML", ("</robot>", ""), "is not well-formed XML"),
+    ("negative effort", ('effort="50"', 'effort="-50"'), "joint 'j3' <limit effort='-50'>: must be >= 0"),
+]
+
+
+def _slider(tmp_path, old_new=None, name="arm.urdf"):
+    text = SLIDER if old_new is None else SLIDER.replace(*old_new, 1)
+    assert old_new is None or text != SLIDER
+    if old_new and old_new[0] == '<mass value="0.8"/>':  # a leaf with no inertia at all
+        text = text.replace('ixx="0.004" iyy="0.005" izz="0.003" ixy="0" ixz="0" iyz="0.0005"',
+                            'ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"')
+    (tmp_path / name).write_text(text)
+    return {"plant": {"model": "robot", "urdf": name}, "reference": {"type": "constant", "value": [0.1, 0.1, 0.2]},
+            "simulation": {"q0": [0.0, 0.0, 0.0], "t_final": 0.01, "dt": 1e-3}}
+
+
+@pytest.mark.parametrize("name, old_new, expect", URDF_MUTATIONS, ids=[c[0] for c in URDF_MUTATIONS])
+def test_a_urdf_that_pinocchio_would_accept_silently_is_refused_naming_the_link_or_joint(tmp_path, name, old_new,
+                                                                                         expect):
+    pytest.importorskip("pinocchio")
+    doc = _slider(tmp_path, old_new)
+    with pytest.raises(ScenarioError, match=re.escape(expect)):
+        build(doc, base_dir=tmp_path)
+    res = run_cli(["simulate", write_scenario(tmp_path / "s.toml", doc), "--out", tmp_path / "out"])
+    assert res.exit_code == 2 and expect in res.output and "arm.urdf" in res.output, res.output
+
+
+def test_the_urdf_checks_let_valid_arms_through(tmp_path):
+    pytest.importorskip("pinocchio")
+    assert build(_slider(tmp_path), base_dir=tmp_path).plant.n == 3
+    leaf = _slider(tmp_path, ('<mass value="0.8"/>', '<mass value="0"/>'))
+    leaf["plant"]["armature"] = 0.05  # armature keeps M(q) regular: the zero-inertia leaf is allowed
+    assert build(leaf, base_dir=tmp_path).plant.n == 3
+    mimic = _slider(tmp_path, ('<axis xyz="0 0.6 0.8"/>', '<axis xyz="0 0.6 0.8"/><mimic joint="j1"/>'))
+    mimic["plant"]["locked_joints"] = {"j3": 0.0}  # a locked mimic joint is fixed: allowed (the Panda's fingers)
+    mimic["reference"]["value"], mimic["simulation"]["q0"] = [0.1, 0.1], [0.0, 0.0]
+    assert build(mimic, base_dir=tmp_path).plant.n == 2
+
+
+COMPARE_CASES = [
+    (["--controllers", ""], {}, "--controllers must be a comma-separated list"),
+    (["--controllers", ",,"], {}, "--controllers must be a comma-separated list"),
+    (["--controllers", " "], {}, "--controllers must be a comma-separated list"),
+    (["--controllers", "fcfsmc,sfsmc,"], {}, "without empty entries"),
+    (["--controllers", "fcfsmc, fcfsmc"], {}, "--controllers names 'fcfsmc' more than once"),
+    (["--controllers", "fcfsmc,pdgravity"], {}, "--controllers: unknown law(s) ['pdgravity']"),
+    ([], {"controllers": {"fcfsmc": {"type": "pd-gravity"}}}, "[controllers.fcfsmc] type: the law of this table is its name"),
+    ([], {"controllers": {"nftsmc": {"bogus": 1.0}}}, "[controllers.nftsmc] unknown key 'bogus' for nftsmc"),
+    ([], {"controllers": {"nftsmc": {"s0": "big"}}}, "[controllers.nftsmc] s0 must be a number"),
+    ([], {"controllers": {"nftsmc": {"Gamma1": [1.0, 2.0, 3.0]}}}, "[controllers.nftsmc] Gamma1 must have 2 entries"),
+    ([], {"controllers": {"super": {}}}, "[controllers.super] is not a law"),
+    ([], {"controllers": {"sfsmc": 3}}, "[controllers.sfsmc] must be a table"),
+]
+
+
+@pytest.mark.parametrize("args, doc, expect", COMPARE_CASES, ids=[str(c[0] or c[1]) for c in COMPARE_CASES])
+def test_compare_refuses_bad_law_lists_and_tables(tmp_path, args, doc, expect):
+    """Each is refused before any run, unused [controllers.X] tables included."""
+    res = run_cli(["compare", write_scenario(tmp_path / "s.toml", doc), "--controllers", "fcfsmc", *args,
+                   "--out", tmp_path / "out"])
+    assert res.exit_code == 2 and expect in res.output, res.output
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("option, value, expect", [
+    ("--margin", "nan", "--margin must be a finite number >= 0"), ("--margin", "-0.5", "--margin must be a finite number >= 0"),
+    ("--margin", "inf", "--margin must be a finite number >= 0"), ("--seed", "-1", "--seed must be an integer in [0, 2^63)"),
+    ("--samples", str(10**12), "--samples must be an integer in [50, 1,000,000]"), ("--samples", "3", "--samples must"),
+    ("--m0", "diagonal", "--m0 must be one of 'nominal', 'scalar'"),
+])
+def test_bounds_options_are_checked(tmp_path, option, value, expect):
+    res = run_cli(["bounds", write_scenario(tmp_path / "s.toml", {}), option, value])
+    assert res.exit_code == 2 and expect in res.output, res.output
+
+
+def test_bounds_do_not_call_rounding_a_violation(tmp_path):
+    """The paper's nominal model is 1.2 x the true one: r = 0 up to rounding, b = 0 is right, and
+    the held-out check must not report rounding-level residuals as violations."""
+    res = run_cli(["bounds", "examples/fcfsmc_paper.toml", "--samples", "200"])
+    assert res.exit_code == 0 and "0 + 0 violations on 200 states" in res.output, res.output
+    assert "raise the margin" not in res.output
+
+
+def _chattr(path, flag) -> bool:
+    import shutil
+    import subprocess
+
+    return bool(shutil.which("chattr")) and subprocess.run(["chattr", flag, str(path)], capture_output=True).returncode == 0
+
+
+def test_an_immutable_parent_or_old_set_is_named_before_the_run(tmp_path):
+    scen = write_scenario(tmp_path / "s.toml", {"simulation": {"t_final": 0.01, "dt": 1e-3}})
+    parent = tmp_path / "locked"
+    parent.mkdir()
+    if not _chattr(parent, "+i"):
+        pytest.skip("chattr +i is not permitted here")
+    try:
+        res = run_cli(["simulate", scen, "--out", parent / "out"])
+        assert res.exit_code == 2 and "--out" in res.output and str(parent) in res.output, res.output
+    finally:
+        _chattr(parent, "-i")
+    old = tmp_path / "old"
+    res = run_cli(["simulate", scen, "--out", old])
+    assert res.exit_code == 0, res.output
+    _chattr(old, "+i")
+    try:
+        res = run_cli(["simulate", scen, "--out", old])
+        assert res.exit_code == 2 and f"--out {old} exists and cannot be replaced" in res.output, res.output
+    finally:
+        _chattr(old, "-i")
+
+
+def test_a_full_disk_is_an_output_error_naming_out(tmp_path, monkeypatch):
+    import errno
+
+    import fxsmc._io
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(fxsmc._io, "write_json", full)
+    out = tmp_path / "out"
+    res = run_cli(["simulate", write_scenario(tmp_path / "s.toml", {"simulation": {"t_final": 0.01, "dt": 1e-3}}),
+                   "--out", out])
+    assert res.exit_code == 2 and f"--out {out}: cannot write the output set" in res.output, res.output
+    assert "No space left on device (free some space)" in res.output and not out.exists()
+    assert [p.name for p in tmp_path.iterdir() if ".tmp" in p.name] == []
+
+
+def test_sets_left_by_a_killed_writer_are_removed_by_the_next_one(tmp_path):
+    """A writer killed (-9) in its write phase leaves its temporary set; the next writer into the
+    same folder removes it, but never one whose owner still runs or that another host owns."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import fxsmc._io as fio
+
+    out = tmp_path / "out"
+    code = ("import sys, time\nfrom fxsmc._io import output_set\nwith output_set(sys.argv[1]) as tmp:\n"
+            "    (tmp / 'big.bin').write_bytes(b'x' * 100000)\n    print('writing', flush=True)\n    time.sleep(60)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code, str(out)], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "writing"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+    stale = [p for p in tmp_path.iterdir() if p.name.startswith(".out.tmp")]
+    assert len(stale) == 1 and (stale[0] / "big.bin").is_file()
+    alive = tmp_path / f".out.tmp~{fio._host()}~{os.getppid()}~{fio._start_time(os.getppid())}~abc"
+    foreign = tmp_path / ".out.tmp~otherhost~1~1~abc"
+    for folder in (alive, foreign):
+        folder.mkdir()
+    with output_set(out) as tmp:
+        (tmp / "a.txt").write_text("new")
+    assert not stale[0].exists() and alive.is_dir() and foreign.is_dir()
+    assert (out / "a.txt").read_text() == "new"
+
+
+def test_sigint_while_starting_gives_no_traceback(tmp_path):
+    """Ctrl-C during the start-up imports (simulated deterministically: the import of rich.text
+    raises KeyboardInterrupt) exits 130 with one line."""
+    import subprocess
+    import sys
+
+    code = ("import sys\nclass Interrupt:\n    def find_spec(self, name, path=None, target=None):\n"
+            "        if name == 'rich.text':\n            raise KeyboardInterrupt\n"
+            "sys.meta_path.insert(0, Interrupt())\nsys.argv = ['fxsmc', 'simulate', 's.toml', '--out', 'o']\n"
+            "from fxsmc.cli import app\napp()\n")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert res.returncode == 130 and "Traceback" not in res.stderr, res.stderr
+    assert "interrupted while starting; nothing was written" in res.stderr
+
+
+def test_sigint_message_says_whether_the_new_set_is_in_place(tmp_path, monkeypatch):
+    import fxsmc.cli.simulate as cli_simulate
+    import fxsmc.scenario
+
+    def interrupt(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    scen = write_scenario(tmp_path / "s.toml", {"simulation": {"t_final": 0.01, "dt": 1e-3}})
+    monkeypatch.setattr(cli_simulate, "nonfinite", interrupt)  # runs after the set is in place
+    res = run_cli(["simulate", scen, "--out", tmp_path / "out"])
+    assert res.exit_code == 130 and "interrupted after the new output set was moved into place" in res.output
+    assert str(tmp_path / "out") in res.output and (tmp_path / "out" / "metrics.json").is_file()
+    monkeypatch.setattr(fxsmc.scenario, "load", interrupt)  # before anything is written
+    res = run_cli(["simulate", scen, "--out", tmp_path / "out2"])
+    assert res.exit_code == 130 and "the output folder was left as it was" in res.output and not (tmp_path / "out2").exists()
+
+
+@pytest.mark.parametrize("prefix, expect", [
+    ("Arm", "--prefix must be lower case: the macros are its capitals, so 'Arm' and 'arm' would both write ARM_N"),
+    ("a" * 300, "--prefix must have at most 23 characters"),
+])
+def test_export_prefixes_that_collide_or_are_too_long(tmp_path, prefix, expect):
+    res = run_cli(["export-c", "examples/fcfsmc_paper.toml", "--out", tmp_path / "c", "--prefix", prefix])
+    assert res.exit_code == 2 and expect in res.output and "--out" not in res.output, res.output
+    assert not (tmp_path / "c").exists()
+
+
+def test_input_errors_are_parameter_errors_and_bugs_are_not():
+    from fxsmc.export import ExportError
+    from fxsmc.tune.config import TuneError
+    from fxsmc.verify import VerifyError
+
+    assert all(issubclass(e, ParameterError) for e in (ExportError, VerifyError, TuneError, ScenarioError, OutputError))
+    with pytest.raises(ParameterError, match="K1 must be a number or a list of numbers"):
+        FCFSMC(K1="abc")

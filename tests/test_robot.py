@@ -98,10 +98,13 @@ def test_kernels_agree_with_pinocchio(robots, name, variant):
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_tree_with_prismatic_joints_agrees_with_pinocchio(variant):
+def test_tree_with_prismatic_joints_agrees_with_pinocchio(variant, tmp_path):
     """The Panda with its fingers free: 9 joints, two prismatic ones (one about a general axis)
-    on the same parent, a tree."""
-    robot = RobotArm.example("panda", locked_joints=(), **VARIANTS[variant])
+    on the same parent, a tree. (Its URDF couples the fingers by a <mimic>, which fxsmc refuses
+    (plants/urdf_check.py): the copy here drops it, making the fingers truly independent.)"""
+    free = tmp_path / "panda_free_fingers.urdf"
+    free.write_text(open(example_urdf("panda")[0]).read().replace('<mimic joint="panda_finger_joint1"/>', ""))
+    robot = RobotArm.from_urdf(free, locked_joints=(), name="panda", **VARIANTS[variant])
     model = robot.pinocchio_model()
     assert robot.n == 9 and model.parents[8] == model.parents[9] == 7
     assert {model.joints[i].shortname() for i in (8, 9)} == {"JointModelPY", "JointModelPrismaticUnaligned"}

@@ -4,6 +4,11 @@ A file is written into a temporary file beside its target, then renamed over it.
 (one command's outputs) is written into a temporary folder beside the output folder and moved
 into place whole, under a lock, by :func:`output_set`: a kill leaves the old set, a concurrent
 run into the same folder waits its turn, so no folder ever holds a mix of two runs.
+
+A temporary folder's name carries its owner (host, process id and the process's start time):
+the next writer into the same folder removes the ones a killed process left (kill -9 during
+the write phase), and only those whose owner is gone. Every failure of the output folder (no
+permission, a full disk, an immutable old set) is an :class:`OutputError` naming ``--out``.
 """
 
 from __future__ import annotations
@@ -15,7 +20,10 @@ import json
 import math
 import os
 import shutil
+import signal
+import socket
 import tempfile
+import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -31,6 +39,14 @@ MARKER = ".fxsmc-output"
 
 class OutputError(ParameterError):
     """The output folder cannot be used; the message says why and names ``--out``."""
+
+
+#: the output folders this process has replaced with a new set, in order (the CLI's interrupt
+#: message says whether the new set is in place)
+PLACED: list[Path] = []
+#: errors of the storage, not of fxsmc: reported as OutputError naming --out
+_STORAGE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EFBIG, errno.EACCES, errno.EPERM, errno.EIO,
+                   errno.ENAMETOOLONG, errno.EMLINK}
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[object], None], mode: str = "w") -> Path:
@@ -107,6 +123,9 @@ def _check_output_folder(out: Path, keep_others: bool) -> Path:
     if not keep_others and out.is_dir() and any(out.iterdir()) and not (out / MARKER).is_file():
         raise OutputError(f"--out {out} is a folder of files that fxsmc did not write (no {MARKER} marker): "
                           "give a new or empty folder, or remove it first")
+    if out.is_dir() and not os.access(out, os.W_OK | os.X_OK):  # also false for an immutable folder (chattr +i)
+        raise OutputError(f"--out {out} exists and cannot be replaced (no write permission, or immutable): "
+                          "give another folder, or make it writable")
     return out
 
 
@@ -118,22 +137,116 @@ def output_set(out: str | os.PathLike, keep_others: bool = False) -> Iterator[Pa
     ``keep_others=True`` carries over the files of the earlier set that the new one does not
     write (``fxsmc reproduce table3`` adds to a folder holding the other experiments); by
     default the new set replaces the old entirely. If the block raises (or the process is
-    killed), ``out`` is left as it was.
+    killed), ``out`` is left as it was. A storage failure on the way (a full disk, a lost
+    permission) is an :class:`OutputError` naming ``--out``.
     """
     out = check_output_folder(out, keep_others)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
     try:
-        yield tmp
-        (tmp / MARKER).write_text("an fxsmc output set: replaced whole by the next run into this folder\n")
-        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp creates 0700
-        with _locked(out.parent / f".{out.name}.lock"):
-            check_output_folder(out, keep_others)  # it may have changed during the run
-            if keep_others and out.is_dir():
-                _carry_over(out, tmp)
-            _swap_into_place(tmp, out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale(out)
+        tmp = Path(tempfile.mkdtemp(prefix=_owned_prefix(out, "tmp"), dir=out.parent))
+    except OSError as exc:
+        raise _output_error(out, exc) from None
+    try:
+        try:
+            yield tmp
+        except OSError as exc:
+            if exc.errno in _STORAGE_ERRNOS:
+                raise _output_error(out, exc) from None
+            raise
+        try:
+            (tmp / MARKER).write_text("an fxsmc output set: replaced whole by the next run into this folder\n")
+            os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp creates 0700
+            with _locked(out.parent / f".{out.name}.lock"):
+                check_output_folder(out, keep_others)  # it may have changed during the run
+                if keep_others and out.is_dir():
+                    _carry_over(out, tmp)
+                with _no_interrupt():  # the swap and its record are one step for Ctrl-C
+                    _swap_into_place(tmp, out)
+                    PLACED.append(out)
+        except OSError as exc:
+            raise _output_error(out, exc) from None
     finally:
         shutil.rmtree(tmp, ignore_errors=True)  # the new set if it failed, the old one after a swap
+
+
+def _output_error(out: Path, exc: OSError) -> OutputError:
+    reason = exc.strerror or str(exc)
+    hint = " (free some space)" if exc.errno in (errno.ENOSPC, errno.EDQUOT) else ""
+    return OutputError(f"--out {out}: cannot write the output set beside it in {out.parent}: {reason}{hint}; "
+                       f"{out} was left as it was")
+
+
+@contextmanager
+def _no_interrupt() -> Iterator[None]:
+    """SIGINT held back (on the main thread) for the duration of the block, then delivered."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+# --- temporary sets named by their owner, removed once the owner is gone ---------------------
+
+_SEP = "~"
+
+
+def _start_time(pid: int) -> str:
+    """The process's start time in clock ticks since boot (Linux), '' where unknown: with the
+    pid it names one process, even after the pid is reused."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as fh:
+            fields = fh.read().rsplit(b")", 1)[1].split()
+        return fields[19].decode()
+    except (OSError, IndexError):
+        return ""
+
+
+def _host() -> str:
+    return "".join(c if c.isalnum() or c in "-." else "_" for c in socket.gethostname())[:64] or "host"
+
+
+def _owned_prefix(out: Path, kind: str) -> str:
+    pid = os.getpid()
+    return f".{out.name}.{kind}{_SEP}{_host()}{_SEP}{pid}{_SEP}{_start_time(pid)}{_SEP}"
+
+
+def _owner_gone(name: str, out: Path) -> bool:
+    """Whether the temporary set ``name`` beside ``out`` was left by a process of this host
+    that no longer runs (a name without an owner, or of another host, is never removed)."""
+    for kind in ("tmp", "old"):
+        head = f".{out.name}.{kind}{_SEP}"
+        if name.startswith(head):
+            break
+    else:
+        return False
+    parts = name[len(head):].split(_SEP)
+    if len(parts) != 4 or parts[0] != _host() or not parts[1].isdigit():
+        return False
+    pid, started = int(parts[1]), parts[2]
+    if pid == os.getpid():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        pass  # alive, another user's
+    return bool(started) and _start_time(pid) not in ("", started)  # the pid now names another process
+
+
+def remove_stale(out: Path) -> list[Path]:
+    """Remove the temporary sets beside ``out`` whose owner process is gone; returns them."""
+    removed = []
+    for entry in out.parent.iterdir():
+        if entry.name.startswith(f".{out.name}.") and entry.is_dir() and _owner_gone(entry.name, out):
+            shutil.rmtree(entry, ignore_errors=True)
+            removed.append(entry)
+    return removed
 
 
 @contextmanager
@@ -172,7 +285,7 @@ def _swap_into_place(tmp: Path, out: Path) -> None:
         return
     if _exchange(tmp, out):
         return
-    aside = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+    aside = Path(tempfile.mkdtemp(prefix=_owned_prefix(out, "old"), dir=out.parent))
     os.rmdir(aside)
     os.rename(out, aside)
     os.rename(tmp, out)

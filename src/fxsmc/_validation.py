@@ -76,7 +76,10 @@ def positive_diagonal(name: str, value: float | Sequence[float] | np.ndarray, n:
 
     With ``n=None`` a scalar is returned as a length-1 array to be broadcast later.
     """
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    try:
+        arr = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):  # a string, a ragged list, None
+        raise ParameterError(f"{name} must be a number or a list of numbers, one per joint ({eq}), got {value!r}") from None
     if arr.ndim == 2:
         if arr.shape[0] != arr.shape[1] or not np.allclose(arr, np.diag(np.diag(arr))):
             raise ParameterError(f"{name} must be a scalar, a diagonal or a diagonal matrix ({eq}), got shape {arr.shape}")

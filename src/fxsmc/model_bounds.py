@@ -78,6 +78,10 @@ class UncertaintyBounds:
         return asdict(self)
 
 
+#: relative size of a residual ||r|| (N m) that is rounding, not model error, in the held-out check
+ROUNDING = 1e-9
+
+
 def estimate_bounds(plant: Plant, model: Plant, reference, disturbance=None, *, M0: str = "nominal",
                     t0: float = 0.0, t_final: float = 5.0, velocity_margin: float = 1.0, samples: int = 2000,
                     margin: float = MARGIN, seed: int = 0, control_period: float | None = None,
@@ -193,10 +197,13 @@ def estimate_bounds(plant: Plant, model: Plant, reference, disturbance=None, *, 
     # held-out check of both bounds
     q, dq, td = draw(samples)
     viol_r = viol_e = 0
+    # a violation must exceed rounding: with an exact nominal model (the paper's 1.2 x true) r is
+    # ~1e-14, b fits to ~0, and every held-out state would "fail" by a few ulps
+    tol_e, tol_r = 1e-12, ROUNDING * (1.0 + float(r_norms.max()))
     for i in range(samples):
         E, r = point(q[i], dq[i], td[i])
-        viol_e += np.linalg.norm(E, 2) > gamma
-        viol_r += np.linalg.norm(r) >= b[0] + b[1] * np.linalg.norm(q[i]) + b[2] * dq[i] @ dq[i]
+        viol_e += np.linalg.norm(E, 2) > gamma + tol_e
+        viol_r += np.linalg.norm(r) > b[0] + b[1] * np.linalg.norm(q[i]) + b[2] * dq[i] @ dq[i] + tol_r
     held = dict(states=samples, gamma_violations=int(viol_e), b_violations=int(viol_r))
     if viol_e or viol_r:
         warnings.append(f"on {samples} held-out states the bounds fail {viol_e} (gamma) and {viol_r} (b) times: "

@@ -115,7 +115,7 @@ def _plant_variant(true: dict, nominal: dict, q0: tuple[float, ...]) -> Variant:
         for part, defaults in (("true", true), ("nominal", nominal)):
             try:
                 arms.append(TwoLinkArm(**{**defaults, **data.get(part, {})}))
-            except ValueError as exc:
+            except ParameterError as exc:
                 raise ScenarioError(f"[plant.{part}] {exc}") from None
         ctx.n, ctx.nominal, ctx.default_q0 = arms[0].n, arms[1], q0
         return arms[0]
@@ -160,10 +160,8 @@ def _robot(data: dict, ctx: Context):
             true = RobotArm.from_urdf(path, **options)
     except ScenarioError:
         raise
-    except (ValueError, TypeError) as exc:
+    except ParameterError as exc:  # the URDF checks (plants.urdf_check), Pinocchio's parse errors, the options
         raise ScenarioError(f"[plant] {exc}") from None
-    except Exception as exc:  # a URDF that Pinocchio cannot parse raises its own error types
-        raise ScenarioError(f"[plant] cannot build the robot: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}") from None
     ctx.n, ctx.nominal, ctx.default_q0 = true.n, true.nominal(), ()
     return true
 
@@ -193,7 +191,7 @@ def _controller_variant(cls) -> Variant:
         values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
         try:
             controller = cls(model=ctx.nominal, **values)
-        except (ValueError, TypeError) as exc:
+        except ParameterError as exc:
             raise ScenarioError(f"[controller] {exc}") from None
         return controller
 
@@ -413,7 +411,7 @@ def build(data: dict, base_dir: str | Path = ".") -> Scenario:
     sensor_data = checked("sensor", data.get("sensor", {}), SCHEMA["sensor"].keys, ctx)
     try:
         sensor = Sensor(**sensor_data) if sensor_data else None
-    except ValueError as exc:
+    except ParameterError as exc:
         raise ScenarioError(f"[sensor] {exc}") from None
     every = checked("output", data.get("output", {}), SCHEMA["output"].keys, ctx).get("every", DEFAULT_EVERY)
     try:

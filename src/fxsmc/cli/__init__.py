@@ -11,8 +11,14 @@ A new command is a new module here and one line below.
 
 from __future__ import annotations
 
-from . import bound, bounds, compare, export_c, reproduce, simulate, tune, verify  # noqa: F401  (they register)
-from ._app import EXIT_INPUT, EXIT_INTERNAL, EXIT_RUN, app, console, fail, guarded, say
+try:
+    from . import bound, bounds, compare, export_c, reproduce, simulate, tune, verify  # noqa: F401  (they register)
+    from ._app import EXIT_INPUT, EXIT_INTERNAL, EXIT_RUN, app, console, fail, guarded, say
+except KeyboardInterrupt:  # Ctrl-C while the command line starts (before any guard): no traceback
+    import sys
+
+    sys.stderr.write("error: interrupted while starting; nothing was written\n")
+    raise SystemExit(130) from None
 
 __all__ = ["app", "console", "say", "fail", "guarded", "EXIT_INPUT", "EXIT_RUN", "EXIT_INTERNAL", "main"]
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import os
+import sys
 
 import typer
 from rich.console import Console
@@ -39,11 +40,16 @@ def guarded(command):
     (``FXSMC_DEBUG=1`` shows the traceback)."""
     @functools.wraps(command)
     def wrapper(*args, **kwargs):
+        placed_before = len(_placed())
         try:
             return command(*args, **kwargs)
         except (typer.Exit, typer.Abort, SystemExit):
             raise
         except KeyboardInterrupt:
+            placed = _placed()[placed_before:]
+            if placed:  # the interrupt came after the new set was moved into place (fxsmc._io.output_set)
+                raise fail(f"interrupted after the new output set was moved into place: "
+                           f"{', '.join(map(str, placed))} holds the new results", 130) from None
             raise fail("interrupted; the output folder was left as it was", 130) from None
         except Exception as exc:
             from .._validation import ParameterError  # imported here: the guard costs nothing at start-up
@@ -55,6 +61,11 @@ def guarded(command):
             raise fail(f"internal error {type(exc).__name__}: {exc} (a bug in fxsmc: please report it with the "
                        "input that caused it; FXSMC_DEBUG=1 shows the traceback)", EXIT_INTERNAL) from None
     return wrapper
+
+
+def _placed() -> list:
+    """The output folders replaced so far in this process (empty until fxsmc._io is loaded)."""
+    return list(getattr(sys.modules.get("fxsmc._io"), "PLACED", ()))
 
 
 def progress_bar(description: str):

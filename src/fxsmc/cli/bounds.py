@@ -8,6 +8,30 @@ import typer
 
 from ._app import app, guarded, say
 
+#: held-out states are as many again; each state is a few model evaluations in Python (~0.1 ms),
+#: so beyond this the command runs for hours and its arrays fill the memory
+MAX_SAMPLES = 1_000_000
+MIN_SAMPLES = 50  # fewer leave b0, b1, b2 (eq. 38) fitted to a handful of states
+M0_READINGS = ("nominal", "scalar")
+
+
+def check_options(samples: int, margin: float, seed: int, m0: str | None) -> None:
+    """The options of ``fxsmc bounds``, each named with its constraint (before any work)."""
+    import math
+
+    from .._validation import ParameterError
+
+    if not MIN_SAMPLES <= samples <= MAX_SAMPLES:
+        raise ParameterError(f"--samples must be an integer in [{MIN_SAMPLES}, {MAX_SAMPLES:,}] (as many again are "
+                             f"held out; each is a model evaluation), got {samples}")
+    if not (math.isfinite(margin) and margin >= 0.0):
+        raise ParameterError(f"--margin must be a finite number >= 0 (the relative margin on gamma, eq. 35, and on "
+                             f"b0, b1, b2, eq. 38; a negative one gives bounds below the sampled residuals), got {margin}")
+    if not 0 <= seed < 2**63:
+        raise ParameterError(f"--seed must be an integer in [0, 2^63), got {seed}")
+    if m0 is not None and m0 not in M0_READINGS:
+        raise ParameterError(f"--m0 must be one of {', '.join(map(repr, M0_READINGS))} (eq. 41), got {m0!r}")
+
 
 @app.command()
 @guarded
@@ -22,13 +46,14 @@ def bounds(
     from ..model_bounds import estimate_bounds
     from ..scenario import load
 
+    check_options(samples, margin, seed, m0)
     sc = load(scenario)
     c = sc.controller
     reading = m0 or getattr(c, "M0", "nominal")
-    sim = sc.simulation
-    period = sim.get("control_period", sim.get("dt", 1e-5))
-    b = estimate_bounds(sc.plant, c.model, sc.reference, sc.disturbance, M0=reading, t0=sim.get("t0", 0.0),
-                        t_final=sim.get("t_final", 5.0), samples=samples, margin=margin, seed=seed,
+    sim = sc.simulation  # every run argument, defaults filled in by the scenario reader
+    period = sim["dt"] if sim["control_period"] is None else sim["control_period"]
+    b = estimate_bounds(sc.plant, c.model, sc.reference, sc.disturbance, M0=reading, t0=sim["t0"],
+                        t_final=sim["t_final"], samples=samples, margin=margin, seed=seed,
                         control_period=period, s0=getattr(c, "s0", None), k=getattr(c, "k", 1.0))
     lo, hi = b.inverse_mass_eigenvalues
     rows = [

@@ -25,7 +25,7 @@ def compare(
     from .._io import check_output_folder, output_set
     from ..scenario import load
 
-    names = [c.strip() for c in controllers.split(",") if c.strip()]
+    names = cmp.parse_controllers(controllers)
     check_output_folder(out)
     sc = load(scenario)
     scenarios = cmp.law_scenarios(sc, names)
