@@ -330,7 +330,7 @@ def test_a_relative_reference_table_resolves_from_any_folder(tmp_path, monkeypat
     ts = np.linspace(0.0, 1.0, 101)
     (folder / "ref.csv").write_text("t,q1,q2\n" + "".join(f"{t},{np.sin(t)},{1 + 0.5 * t}\n" for t in ts))
     (folder / "s.toml").write_text('[reference]\ntype = "table"\nfile = "ref.csv"\n[simulation]\nt_final = 0.2\n'
-                                   "dt = 1e-3\n[verify]\nstarts = 4\nseed = 1\nq0 = [[0.0, 0.5], [0.5, 1.5]]\n"
+                                   "dt = 1e-3\ntorque_limit = [50.0, 50.0]\n[verify]\nstarts = 4\nseed = 1\nq0 = [[0.0, 0.5], [0.5, 1.5]]\n"
                                    "dq0 = [[0.0, 0.0], [0.0, 0.0]]\n")
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
@@ -378,7 +378,7 @@ URDF_MUTATIONS = [
     ("axis that does not parse", ('<axis xyz="1 0 0"/>', '<axis xyz="1 0"/>'), "joint 'j2' <axis> xyz='1 0': must be 3 finite numbers"),
     ("zero-inertia leaf", ('<mass value="0.8"/>', '<mass value="0"/>'), "joint 'j3' moves link(s) 'l3' with zero inertia"),
     ("origin with nan", ('<origin xyz="0 0 0.1"/>', '<origin xyz="0 nan 0.1"/>'), "joint 'j1' <origin> xyz='0 nan 0.1'"),
-    ("not XML", ("</robot>", ""), "is not well-formed XML"),
+    ("not XML", ("</robot>", ""), "does not parse as a URDF (not well-formed XML"),
     ("negative effort", ('effort="50"', 'effort="-50"'), "joint 'j3' <limit effort='-50'>: must be >= 0"),
 ]
 

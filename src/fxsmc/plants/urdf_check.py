@@ -36,11 +36,12 @@ def check_urdf(path, locked_joints: Iterable[str] | Mapping[str, float] = (), ar
     try:
         root = ET.parse(os.fspath(path)).getroot()
     except ET.ParseError as exc:
-        raise ParameterError(f"{where} is not well-formed XML: {exc}") from None
+        raise ParameterError(f"urdf: {os.fspath(path)!r} does not parse as a URDF (not well-formed XML: {exc})") from None
     except OSError as exc:
         raise ParameterError(f"{where} cannot be read: {exc.strerror or exc}") from None
     if root.tag != "robot":
-        raise ParameterError(f"{where}: the root element must be <robot>, got <{root.tag}>")
+        raise ParameterError(f"urdf: {os.fspath(path)!r} does not parse as a URDF (the root element must be <robot>, "
+                             f"got <{root.tag}>)")
     locked = set(locked_joints)
     links = {}
     for link in root.findall("link"):
@@ -48,10 +49,11 @@ def check_urdf(path, locked_joints: Iterable[str] | Mapping[str, float] = (), ar
         if not name:
             raise ParameterError(f"{where}: a <link> has no name")
         links[name] = _inertial(link, f"{where}: link {name!r}")
-    joints = []
-    for joint in root.findall("joint"):
-        joints.append(_joint(joint, where, links, locked))
-    if not _no_armature(armature):
+    elements = root.findall("joint")
+    if not locked <= {j.get("name") for j in elements}:
+        locked = None  # an unknown locked joint: lock_joints names it (with the model's joints)
+    joints = [_joint(joint, where, links, locked) for joint in elements]
+    if locked is None or not _no_armature(armature):
         return
     children = {}
     for j in joints:
@@ -113,7 +115,7 @@ def _inertial(link, what: str) -> tuple[float, np.ndarray, np.ndarray]:
     return mass, com, R @ I @ R.T
 
 
-def _joint(joint, where: str, links: dict, locked: set) -> dict:
+def _joint(joint, where: str, links: dict, locked: set | None) -> dict:
     name = joint.get("name")
     if not name:
         raise ParameterError(f"{where}: a <joint> has no name")
@@ -132,7 +134,7 @@ def _joint(joint, where: str, links: dict, locked: set) -> dict:
             raise ParameterError(f"{what} <axis xyz={joint.find('axis').get('xyz')!r}>: a {kind} joint needs a "
                                  "nonzero axis")
         axis = axis / norm
-        if joint.find("mimic") is not None and name not in locked:
+        if joint.find("mimic") is not None and locked is not None and name not in locked:
             leader = joint.find("mimic").get("joint")
             raise ParameterError(f"{what} has <mimic joint={leader!r}>: fxsmc would simulate it as an independent "
                                  f"joint; lock it ([plant.locked_joints] {name} = value) or remove the <mimic>")
