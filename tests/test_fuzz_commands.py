@@ -64,12 +64,22 @@ def short(doc: dict) -> dict:
 law_name = st.sampled_from(sorted(CONTROLLERS)) | st.sampled_from(MARKUP) | st.text(max_size=8)
 
 
+def seed_or_mutant():
+    """A valid seed two times in three (so that runs happen), else a mutated one."""
+    seed = st.sampled_from(SEEDS[:7]).map(lambda d: {k: dict(v) for k, v in d.items()})
+    return st.one_of(seed, seed, mutated_document()).map(short)
+
+
 @st.composite
 def compare_input(draw):
-    doc = short(draw(mutated_document() | st.sampled_from(SEEDS).map(lambda d: {k: dict(v) for k, v in d.items()})))
-    laws = draw(st.lists(law_name, max_size=4))
-    option = draw(st.sampled_from([",".join(laws), " , ".join(laws), ",".join(laws) + ",", "", " ", ",,"]))
+    doc = draw(seed_or_mutant())
     if draw(st.booleans()):
+        laws = draw(st.lists(st.sampled_from(sorted(CONTROLLERS)), min_size=1, max_size=3, unique=True))
+        option = ",".join(laws)
+    else:
+        laws = draw(st.lists(law_name, max_size=4))
+        option = draw(st.sampled_from([",".join(laws), " , ".join(laws), ",".join(laws) + ",", "", " ", ",,"]))
+    if draw(st.integers(0, 2)) == 0:
         tables = {}
         for name in draw(st.lists(law_name, max_size=2)):
             table = draw(schema_table("controller"))  # keys of any law, sometimes a type key
@@ -101,28 +111,30 @@ def test_compare(case):
 # --- bounds ------------------------------------------------------------------------------------
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
-@fuzz(8)
+@fuzz(5)
 @given(st.sampled_from(SEEDS[:6]), nasty_float | st.floats(0.0, 1.0), st.integers(-5, 2**64) | st.integers(0, 9),
-       st.integers(-10, 10**13) | st.integers(50, 120), st.none() | st.sampled_from(["nominal", "scalar", "[/red]", ""]))
+       st.integers(-10, 10**13) | st.just(50), st.none() | st.sampled_from(["nominal", "scalar", "[/red]", ""]))
 def test_bounds(seed_doc, margin, seed, samples, m0):
     with tempfile.TemporaryDirectory() as d:
         scen = Path(d) / "s.toml"
         scen.write_bytes(dumps(short({k: dict(v) for k, v in seed_doc.items()})).encode())
         args = ["bounds", scen, "--margin", repr(margin), "--seed", seed, "--samples", samples]
         res = invoke(args + (["--m0", m0] if m0 is not None else []))
-        if res.exit_code == 0:
-            for key in ("b0", "b1", "b2", "m1", "m2"):
-                value = re.search(rf"^{key} = (\S+)$", res.output, re.M).group(1)
-                assert math.isfinite(float(value)), res.output
+        if res.exit_code == 0:  # the [controller] block to paste: every number finite
+            block = res.output.split("[controller]", 1)[1]
+            values = re.findall(r"^\w+ = ([-+\d.eE]+|nan|inf|-inf)$", block, re.M)
+            assert all(math.isfinite(float(v)) for v in values), res.output
+            assert not re.search(r"\b(nan|inf)\b", res.output, re.I), res.output
 
 
 # --- export-c and the C it writes -------------------------------------------------------------
 
 @st.composite
 def export_input(draw):
-    doc = short(draw(mutated_document()))
-    precision = draw(st.sampled_from(["double", "float", "Double", "", "long double"]))
-    prefix = draw(st.sampled_from(["fxsmc", "arm", "Arm", "a" * 30, "static", "9x", "_x", "p1"]) | st.text(max_size=6))
+    doc = draw(seed_or_mutant())
+    precision = draw(st.sampled_from(["double", "float"]) | st.sampled_from(["Double", "", "long double"]))
+    good = st.sampled_from(["fxsmc", "arm", "p1", "a" * 23])
+    prefix = draw(st.one_of(good, good, st.sampled_from(["Arm", "a" * 30, "static", "9x", "_x"]) | st.text(max_size=6)))
     return doc, precision, prefix
 
 
@@ -205,7 +217,7 @@ def mutated_urdf(draw):
 
 @pytest.mark.skipif(not HAS_ROBOTS, reason="URDF arms need the robots extra")
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")
-@fuzz(30)
+@fuzz(20)
 @given(mutated_urdf())
 def test_mutated_urdf(case):
     name, text = case

@@ -190,6 +190,9 @@ def estimate_bounds(plant: Plant, model: Plant, reference, disturbance=None, *, 
         if e_max > gamma:
             warnings.append(f"||E|| reaches {e_max:.3g} > gamma {gamma:.3g}: eq. (42) fails on the region")
     else:
+        if gamma >= 1.0 and e_max < 1.0:  # the model would do; the margin pushes gamma over 1
+            raise ParameterError(f"margin (--margin) {margin:g} makes gamma = {e_max:.3g} (1 + margin) = {gamma:.3g}, and "
+                                 f"eq. (42) needs gamma < 1: give a margin below {1.0 / e_max - 1.0:.3g}")
         if gamma >= 1.0:
             raise ParameterError(f"the nominal model is too far from the plant: ||I - M0 M^-1|| reaches {e_max:.3g}, "
                                  "and eq. (42) needs gamma < 1; use a better nominal model")

@@ -23,6 +23,8 @@ MOVING = ("revolute", "continuous", "prismatic")
 #: a rigid body's inertia about a joint axis below this (kg m^2, or kg for a prismatic joint)
 #: leaves M(q) singular to double precision: the smallest link inertias of real arms are ~1e-6
 ZERO_INERTIA = 1e-12
+#: a principal moment below -PSD_TOLERANCE x the largest (or 1) is negative, not rounding
+PSD_TOLERANCE = 1e-12
 
 
 def check_urdf(path, locked_joints: Iterable[str] | Mapping[str, float] = (), armature=0.0) -> None:
@@ -112,6 +114,10 @@ def _inertial(link, what: str) -> tuple[float, np.ndarray, np.ndarray]:
     I = np.array([[values["ixx"], values["ixy"], values["ixz"]],
                   [values["ixy"], values["iyy"], values["iyz"]],
                   [values["ixz"], values["iyz"], values["izz"]]])
+    moments = np.linalg.eigvalsh(I)
+    if moments[0] < -PSD_TOLERANCE * max(1.0, float(np.abs(moments).max())):
+        raise ParameterError(f"{what} <inertial><inertia>: the inertia tensor must be positive semi-definite, its "
+                             f"principal moments are {', '.join(f'{m:.3g}' for m in moments)} kg m^2")
     return mass, com, R @ I @ R.T
 
 
