@@ -586,3 +586,31 @@ def test_input_errors_are_parameter_errors_and_bugs_are_not():
     assert all(issubclass(e, ParameterError) for e in (ExportError, VerifyError, TuneError, ScenarioError, OutputError))
     with pytest.raises(ParameterError, match="K1 must be a number or a list of numbers"):
         FCFSMC(K1="abc")
+
+
+def test_a_command_declares_its_table_in_one_place(tmp_path, monkeypatch):
+    """One line in COMMAND_TABLES and the module's TABLE: its keys are checked by the reader
+    (through ``check``) and its file names resolved against the scenario's folder."""
+    import sys
+    import types
+
+    from fxsmc.scenario import COMMAND_TABLES, INTEGER, PATH, Key, Table, read_document
+
+    def check(data, ctx):
+        if data.get("samples", 1) > 100:
+            raise ScenarioError("[calibrate] samples must be <= 100")
+
+    module = types.ModuleType("fxsmc_test_calibrate")
+    module.TABLE = Table(keys={"data": Key(PATH), "samples": Key(INTEGER)}, check=check)
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    monkeypatch.setitem(COMMAND_TABLES, "calibrate", module.__name__)
+    (tmp_path / "s.toml").write_text('[calibrate]\ndata = "runs/log.csv"\nsamples = 3\n')
+    data = read_document(tmp_path / "s.toml")
+    assert data["calibrate"]["data"] == str(tmp_path / "runs" / "log.csv")
+    assert load(tmp_path / "s.toml").tables["calibrate"]["samples"] == 3
+    for text, message in (('samples = "many"', r"\[calibrate\] samples must be an integer, got str 'many'"),
+                          ("samples = 101", r"\[calibrate\] samples must be <= 100"),
+                          ("sample = 1", r"\[calibrate\] unknown key 'sample'; valid keys: data, samples")):
+        (tmp_path / "s.toml").write_text(f"[calibrate]\n{text}\n")
+        with pytest.raises(ScenarioError, match=message):
+            load(tmp_path / "s.toml")

@@ -373,6 +373,9 @@ def resolve_paths(data: dict, base_dir: str | Path) -> dict:
             variant = spec.variants().get(choice) if isinstance(choice, str) else None
             keys = variant.keys if variant is not None else {}
         out[name] = _resolved(table, keys, base)
+    for name in COMMAND_TABLES:  # a command's table may declare file names too
+        if isinstance(data.get(name), dict) and command_table(name).keys:
+            out[name] = _resolved(data[name], command_table(name).keys, base)
     return out
 
 
@@ -426,11 +429,13 @@ def build(data: dict, base_dir: str | Path = ".") -> Scenario:
         raise ScenarioError(str(exc)) from None
     if engine == "mujoco":
         _check_mujoco(plant, sim, sensor)
-    for name in COMMAND_TABLES:
+    for name in COMMAND_TABLES:  # declared keys checked like any table's, then the command's own check
         if name in data:
-            check = command_table(name).check
-            if check is not None:
-                check(data[name], ctx)
+            table = command_table(name)
+            if table.keys is not None:
+                checked(name, data[name], table.keys, ctx)
+            if table.check is not None:
+                table.check(data[name], ctx)
     tables = {name: data[name] for name in COMMAND_TABLES if name in data}
     return Scenario(plant, controller, reference, disturbance, _run_settings(run, sim), sensor, every, engine, tables,
                     tuple(_limit_warnings(plant, reference, run.t0, run.t_final)), data, Path(base_dir))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .._io import output_set
+from .._io import check_output_folder, output_set
 from ..scenario import ScenarioError, load
 from ._target import ExportError, Target
 from .example_c import example_loop
@@ -64,6 +64,7 @@ def export_c(scenario_path: str | os.PathLike, out: str | os.PathLike, precision
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ExportError(f"--out {out} exists and is not a folder")
+    check_output_folder(out, keep_others=True)  # a file, a read-only or immutable folder: named before any work
     try:
         scenario = load(scenario_path)
     except ScenarioError as exc:
