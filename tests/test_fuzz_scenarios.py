@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from fxsmc._io import MARKER
-from fxsmc.scenario import BOOL, GAIN, INTEGER, NUMBER, NUMBERS, SCHEMA, STRING, TABLE
+from fxsmc.scenario import BOOL, GAIN, INTEGER, NUMBER, NUMBERS, PATH, SCHEMA, STRING, TABLE
 
 from _toml import dumps
 
@@ -47,6 +47,7 @@ def value_of(kind: str, n: int = 2):
     ordinary = {
         NUMBER: plain_float | nasty_float, INTEGER: st.integers(-3, 70) | nasty_int, BOOL: st.booleans(),
         STRING: st.sampled_from(MARKUP) | st.text(max_size=12),
+        PATH: st.sampled_from(["ref.csv", "arm.urdf", "", " ", "a\0b", "/nonexistent/arm.urdf", ".", ".."]) | st.text(max_size=12),
         NUMBERS: st.lists(plain_float | nasty_float, min_size=n - 1, max_size=n + 1),
         GAIN: plain_float | st.lists(plain_float | nasty_float, min_size=n - 1, max_size=n + 1),
         TABLE: st.dictionaries(st.sampled_from(["l1", "l2", "m1", "m2", "I1", "I2", "g", "mass"]), plain_float | nasty_float, max_size=3),
