@@ -84,6 +84,10 @@ class UncertaintyBounds:
         return asdict(self)
 
 
+#: relative size of a residual ||r|| (N m) that is rounding, not model error, in the held-out check
+ROUNDING = 1e-9
+
+
 def estimate_bounds(plant: Plant, model: Plant, reference, disturbance=None, *, M0: str = "nominal",
                     t0: float = 0.0, t_final: float = 5.0, velocity_margin: float = 1.0, samples: int = 2000,
                     margin: float = MARGIN, seed: int = 0, control_period: float | None = None,
@@ -241,6 +245,9 @@ def _estimate(plant, model, reference, disturbance, M0, t0, t_final, velocity_ma
         if e_max > gamma:
             warnings.append(f"||E|| reaches {e_max:.3g} > gamma {gamma:.3g}: eq. (42) fails on the region")
     else:
+        if gamma >= 1.0 and e_max < 1.0:  # the model would do; the margin pushes gamma over 1
+            raise ParameterError(f"margin (--margin) {margin:g} makes gamma = {e_max:.3g} (1 + margin) = {gamma:.3g}, and "
+                                 f"eq. (42) needs gamma < 1: give a margin below {1.0 / e_max - 1.0:.3g}")
         if gamma >= 1.0:
             raise ParameterError(f"the nominal model is too far from the plant: ||I - M0 M^-1|| reaches {e_max:.3g}, "
                                  "and eq. (42) needs gamma < 1; use a better nominal model")
@@ -248,8 +255,12 @@ def _estimate(plant, model, reference, disturbance, M0, t0, t_final, velocity_ma
     # held-out check of both bounds
     q, dq, td = draw(samples)
     E_all, r_all = points(q, dq, td)
-    viol_e = np.sum(np.linalg.norm(E_all, 2, axis=(1, 2)) > gamma)
-    viol_r = np.sum(np.linalg.norm(r_all, axis=1) >= b[0] + b[1] * np.linalg.norm(q, axis=1) + b[2] * np.sum(dq * dq, axis=1))
+    # a violation must exceed rounding: with an exact nominal model (the paper's 1.2 x true) r is
+    # ~1e-14, b fits to ~0, and every held-out state would "fail" by a few ulps
+    tol_e, tol_r = 1e-12, ROUNDING * (1.0 + float(r_norms.max()))
+    viol_e = np.sum(np.linalg.norm(E_all, 2, axis=(1, 2)) > gamma + tol_e)
+    viol_r = np.sum(np.linalg.norm(r_all, axis=1)
+                    > b[0] + b[1] * np.linalg.norm(q, axis=1) + b[2] * np.sum(dq * dq, axis=1) + tol_r)
     held = dict(states=samples, gamma_violations=int(viol_e), b_violations=int(viol_r))
     if viol_e or viol_r:
         warnings.append(f"on {samples} held-out states the bounds fail {viol_e} (gamma) and {viol_r} (b) times: "

@@ -26,7 +26,7 @@ def compare(
     from ..report import write_report
     from ..scenario import load
 
-    names = [c.strip() for c in controllers.split(",") if c.strip()]
+    names = cmp.parse_controllers(controllers)
     check_output_folder(out)
     sc = load(scenario)
     scenarios = cmp.law_scenarios(sc, names)
