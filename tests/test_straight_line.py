@@ -13,7 +13,7 @@ pytest.importorskip("example_robot_data")
 from fxsmc import FCFSMC, PDGravity, simulate, simulate_batch  # noqa: E402
 from fxsmc.plants import straight_kernels as sk  # noqa: E402
 from fxsmc.plants.rigid_body import robot_forward, robot_inverse, robot_terms, robot_workspace_size  # noqa: E402
-from fxsmc.plants.robot import EXAMPLES, RobotArm  # noqa: E402
+from fxsmc.plants.robot import EXAMPLES, RobotArm, example_urdf  # noqa: E402
 from fxsmc.references import sine_reference  # noqa: E402
 
 TOL = 1e-10
@@ -74,9 +74,13 @@ def test_c_kernels_agree_with_pinocchio(name, uncertain):
 
 
 @needs_cc
-def test_tree_with_prismatic_joints():
-    """The Panda with its fingers free: 9 joints, two prismatic ones on the same parent."""
-    robot = RobotArm.example("panda", locked_joints=(), **UNCERTAIN)
+def test_tree_with_prismatic_joints(tmp_path):
+    """The Panda with its fingers free: 9 joints, two prismatic ones on the same parent. (Its URDF
+    couples the fingers by a <mimic>, which fxsmc refuses: the copy here drops it.)"""
+    free = tmp_path / "panda_free_fingers.urdf"
+    free.write_text(open(example_urdf("panda")[0]).read().replace('<mimic joint="panda_finger_joint1"/>', ""))
+    robot = RobotArm.from_urdf(free, locked_joints=(), name="panda", **UNCERTAIN)
+    assert robot.n == 9
     check_against_pinocchio(robot, sk.straight_kernels(robot.params(), "c"))
 
 
