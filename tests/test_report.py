@@ -213,3 +213,29 @@ def test_fmt_and_lookup():
     assert fmt(None) == "—" and fmt(0.000123456) == "0.0001235" and fmt(3) == "3" and fmt(True) == "yes"
     assert lookup({"a": [{"b": 2.5}]}, "a/0/b") == 2.5
     assert math.isclose(float(fmt(1234567.0)), 1234567.0, rel_tol=5e-4)
+
+
+def test_identify_report_shows_the_identification_read_back_from_its_json(tmp_path):
+    """fxsmc identify's set: torque errors per joint before and after, friction, every base
+    parameter with its deviation, each number equal to identify.json's."""
+    import _identify_cases as cases
+
+    from fxsmc.identify.outputs import write_outputs
+    from fxsmc.identify.run import identify
+    from fxsmc.plants.robot import RobotArm
+
+    urdf = cases.write_arm3(tmp_path)
+    t = np.arange(0.0, 6.0, 2e-3)
+    q, dq, ddq = cases.trajectory(t, 3, seed=4)
+    log = cases.write_log(tmp_path / "log.csv", t, q, dq, cases.torques(cases.true_arm(urdf), q, dq, ddq))
+    out = tmp_path / "ident"
+    write_outputs(identify(log, RobotArm.from_urdf(urdf)), out)
+    data = json.loads((out / "identify.json").read_text())
+    page = parse(out / REPORT)
+    for src, path, text in page.cells:
+        assert src == "identify.json" and text == fmt(lookup(data, path)), path
+    cells = {p for _, p, _ in page.cells}
+    assert {f"rms_identified/test/{i}" for i in range(3)} | {f"rms_urdf/test/{i}" for i in range(3)} <= cells
+    assert {f"friction/{i}/viscous" for i in range(3)} <= cells
+    assert {f"base_parameters/std/{k}" for k in range(len(data["base_parameters"]["names"]))} <= cells
+    assert not any(p.startswith("base_parameters/covariance") for p in cells)  # a matrix stays in the file

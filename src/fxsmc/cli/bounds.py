@@ -43,6 +43,7 @@ def bounds(
     m0: str = typer.Option(None, "--m0", help="M0 reading (default: the scenario controller's)"),
 ) -> None:
     """Estimate b0, b1, b2, m1, m2 (eqs. 36-42) from the scenario's true and nominal models."""
+    from .._validation import ParameterError
     from ..model_bounds import estimate_bounds
     from ..scenario import load
 
@@ -57,10 +58,17 @@ def bounds(
     identified = identification_of(sc)  # [plant] nominal from fxsmc identify: bounds from its data
     from_data = identified is not None and reading == "nominal"
     if from_data:
+        from ..signals import ZeroSignal
+
+        if not isinstance(sc.disturbance, ZeroSignal):
+            raise ParameterError(f"{scenario}: [disturbance] with [plant] nominal from fxsmc identify: the bounds from "
+                                 "the data take tau_d = 0 in eq. (43) (the log's residuals hold what the arm met); "
+                                 "remove [disturbance] to bound from the data, or give the nominal model as a URDF "
+                                 "without identify = ... to bound against the true plant")
         b = data_bounds(sc.plant, c.model, load_summary(identified), sc.reference, t0=sim["t0"],
                         t_final=sim["t_final"], margin=margin, seed=seed)
         say(f"bounds from the identification {identified} (held-out residuals, parameter covariance), "
-            "not from the scenario's true plant")
+            "not from the scenario's true plant; --samples does not apply (64 states x 200 models the data allow)")
     else:
         b = estimate_bounds(sc.plant, c.model, sc.reference, sc.disturbance, M0=reading, t0=sim["t0"],
                             t_final=sim["t_final"], samples=samples, margin=margin, seed=seed,

@@ -51,7 +51,8 @@ def data_bounds(plant, nominal, summary: dict, reference, *, t0: float = 0.0, t_
     n = nominal.n
     base = summary["base_parameters"]
     beta, cov = np.asarray(base["values"], float), np.asarray(base["covariance"], float)
-    options = IdentifyOptions(payload="payload" in summary, friction_smoothing=summary.get("friction_smoothing", 1e-2))
+    options = IdentifyOptions(payload="payload" in summary, friction_smoothing=summary.get("friction_smoothing", 1e-2),
+                              seed=int(base.get("structure_seed", 0)))
     lo, hi = nominal.position_limits
     structure, cols, _ = parameter_structure(nominal.model, options, lo, hi, nominal.velocity_limits)
     if structure.labels() != list(base["names"]):
@@ -102,6 +103,9 @@ def data_bounds(plant, nominal, summary: dict, reference, *, t0: float = 0.0, t_
     if skipped:
         warnings.append(f"{skipped} of {draws * states} sampled models had a mass matrix that is not positive definite "
                         "(skipped): the covariance is wide; log a richer motion")
+    if gamma >= 1.0 and e_max < 1.0:
+        raise ParameterError(f"--margin {margin:g} makes gamma = {gamma:.3g} >= 1 (eq. 42 needs gamma < 1) from "
+                             f"||I - M0 M^-1|| <= {e_max:.3g}: use a margin below {1.0 / e_max - 1.0:.3g}")
     if gamma >= 1.0:
         raise ParameterError(f"the identified parameters are too uncertain: ||I - M0 M^-1|| reaches {e_max:.3g} over the "
                              "models the data allow, and eq. (42) needs gamma < 1; log a richer or longer motion")

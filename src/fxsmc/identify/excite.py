@@ -158,6 +158,7 @@ def excite(arm, options: ExciteOptions = ExciteOptions()) -> Excitation:
 def write_excitation(exc: Excitation, out) -> None:
     """``excite.csv`` (t, q1..qn: a ``[reference] type = "table"`` file) and ``excite.json``."""
     from .._io import atomic_write, output_set, write_json
+    from ..report import write_report
 
     o = exc.options
     t = np.arange(0.0, o.period * o.periods, 1.0 / o.rate)
@@ -175,3 +176,4 @@ def write_excitation(exc: Excitation, out) -> None:
                                                    b=exc.coefficients[:, o.harmonics :].tolist()),
             reached=dict(position_min=q.min(axis=0).tolist(), position_max=q.max(axis=0).tolist(),
                          velocity_max=np.abs(dq).max(axis=0).tolist(), acceleration_max=np.abs(ddq).max(axis=0).tolist())))
+        write_report(tmp)

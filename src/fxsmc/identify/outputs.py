@@ -15,11 +15,12 @@ from pathlib import Path
 import numpy as np
 
 from .._io import output_set, save_figure, write_json
+from ..report import write_report
 from .run import IdentifyResult
 from .solve import body_properties
 from .urdf import write_identified_urdf
 
-FILES = ("identified.urdf", "identify.json", "residuals.png")
+FILES = ("identified.urdf", "identify.json", "residuals.png", "report.html")
 
 
 def _properties_vector(theta10: np.ndarray) -> np.ndarray:
@@ -80,7 +81,10 @@ def summary(result: IdentifyResult) -> dict:
         base_parameters=dict(
             names=ident.base.labels(), values=ident.beta.tolist(), std=np.sqrt(np.diag(ident.beta_cov)).tolist(),
             groups=ident.base.groups(), covariance=ident.beta_cov.tolist(),
-            unexcited=list(ident.unexcited)),
+            unexcited=list(ident.unexcited),
+            # the random states that chose which parameters are independent (the labels depend on
+            # them, the span does not): fxsmc bounds rebuilds the same structure from it
+            structure_seed=ident.options.seed),
         condition_number=ident.condition_number,
         rms_urdf=result.rms["urdf"], rms_identified=result.rms["identified"],
         max_abs_identified_test=result.max_abs_identified_test,
@@ -132,6 +136,7 @@ def write_outputs(result: IdentifyResult, out: str | Path) -> Path:
             write_identified_urdf(arm.urdf, dict(arm.locked_joints), result.identification.theta, tmp / "identified.urdf")
             write_json(tmp / "identify.json", data)
             save_figure(fig, tmp / "residuals.png")
+            write_report(tmp)
     finally:
         plt.close(fig)
     return Path(out)

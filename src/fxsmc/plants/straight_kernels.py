@@ -26,14 +26,18 @@ A model whose graph has more than :data:`MAX_NODES` operations (a large tree) is
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import os
 import sys
+import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
 
+from .._jit import PACKAGE_STAMP
 from .robot_model import HEADER_SIZE, J_AXIS, J_PARENT, J_ROT, J_TRANS, J_TYPE, JOINT_STRIDE, H_GRAVITY
 from .straight_line import Arm, forward_graph, gravity_graph, inverse_graph, terms_graph
 
@@ -115,12 +119,16 @@ def folded_entries(par) -> np.ndarray:
     return np.concatenate(keep)
 
 
-_GENERATOR_STAMP = hashlib.sha256(b"".join(Path(__file__).with_name(f).read_bytes()
-                                            for f in ("straight_line.py", "straight_kernels.py"))).hexdigest()
+#: the generated code reads the packed model at fixed offsets (robot_model.py) and is printed by
+#: export/straight_c.py: any edit of the package (the stamp of every source file, _jit.py) or
+#: another compiler makes every cached kernel stale
+@functools.cache
+def _generator_stamp() -> str:
+    return hashlib.sha256(f"{PACKAGE_STAMP} {c_compiler() or ''}".encode()).hexdigest()
 
 
 def structure_hash(par) -> str:
-    digest = hashlib.sha256(_GENERATOR_STAMP.encode())
+    digest = hashlib.sha256(_generator_stamp().encode())
     digest.update(np.ascontiguousarray(folded_entries(par)).tobytes())
     return digest.hexdigest()[:20]
 
@@ -204,9 +212,16 @@ class StraightKernels:
 
 def _write_whole(path: Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    tmp = _temporary(path)
     tmp.write_text(text)
     os.replace(tmp, path)  # whole or not at all: a concurrent writer writes the same text
+
+
+def _temporary(path: Path) -> Path:
+    """A fresh name beside ``path``: unique across processes and threads."""
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    return Path(name)
 
 
 def _numba_module(key: str, par):
@@ -238,10 +253,11 @@ def _c_library(key: str, par):
             return None
         source = folder / f"robot_{key}.c"
         _write_whole(source, text)
-        tmp = lib.with_name(f"{lib.name}.{os.getpid()}.tmp")
+        tmp = _temporary(lib)
         done = subprocess.run([c_compiler(), "-O2", "-fPIC", "-shared", "-o", str(tmp), str(source), "-lm"],
                               capture_output=True, text=True)
         if done.returncode != 0:
+            tmp.unlink(missing_ok=True)
             return None
         os.replace(tmp, lib)
     so = ctypes.CDLL(str(lib))
@@ -276,6 +292,7 @@ def _c_library(key: str, par):
 
 
 _LOADED: dict[tuple, object] = {}
+_LOADING = threading.Lock()  # threads of one process (verify's workers, reproduce) build a robot once
 
 
 def straight_kernels(par, backend: str | None = "default"):
@@ -289,9 +306,10 @@ def straight_kernels(par, backend: str | None = "default"):
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
     key = structure_hash(par)
-    if (backend, key) not in _LOADED:
-        _LOADED[backend, key] = (_c_library if backend == "c" else _numba_module)(key, par)
-    return _LOADED[backend, key]
+    with _LOADING:
+        if (backend, key) not in _LOADED:
+            _LOADED[backend, key] = (_c_library if backend == "c" else _numba_module)(key, par)
+        return _LOADED[backend, key]
 
 
 __all__ = ["straight_kernels", "StraightKernels", "BACKENDS", "default_backend", "c_source", "python_source", "structure_hash", "folded_entries", "cache_folder", "MAX_NODES", "KERNELS"]

@@ -156,7 +156,12 @@ def rebuild(folder) -> list[str]:
     if not (folder / MARKER).is_file():
         raise ReportError(f"FOLDER {folder}: not an fxsmc output set (no {MARKER} marker)")
     with output_set(folder, keep_others=True) as tmp:
-        return write_report(tmp, carried=folder)
+        try:
+            return write_report(tmp, carried=folder)
+        except (KeyError, IndexError, TypeError, AttributeError) as exc:
+            # the set's files were written by fxsmc, then edited or damaged by hand: the input is bad
+            raise ReportError(f"FOLDER {folder}: a file of the set does not hold what fxsmc writes "
+                              f"({type(exc).__name__}: {exc}); rerun the command that wrote it") from None
 
 
 __all__ = ["write_report", "rebuild", "ReportError", "REPORT", "REPLAY"]

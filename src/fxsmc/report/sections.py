@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .._validation import ParameterError
 from .page import badge, esc, paragraph, section
 from .tables import Cell, cell, fmt, generic, header, key_values, table
 
@@ -41,9 +42,18 @@ class Folder:
         return sorted({e.name for p in self.paths if p.is_dir() for e in p.iterdir()
                        if e.is_file() and e.name.endswith(suffix)})
 
-    def json(self, name: str):
+    def json(self, name: str) -> dict:
+        """The JSON object in file ``name``; a file that is not one is a bad input, named."""
         if name not in self._json:
-            self._json[name] = json.loads(self.file(name).read_text())
+            path = self.file(name)
+            try:
+                data = json.loads(path.read_text(encoding="utf-8"))
+            except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+                raise ParameterError(f"{path}: cannot be read as JSON ({exc}); rerun the command that wrote the set") from None
+            if not isinstance(data, dict):
+                raise ParameterError(f"{path}: holds a JSON {type(data).__name__}, not the object fxsmc writes; "
+                                     "rerun the command that wrote the set")
+            self._json[name] = data
         return self._json[name]
 
     def has(self, name: str) -> bool:
@@ -234,6 +244,48 @@ def reproduce(f: Folder) -> list[str]:
                     anchor=n.removesuffix(".json")) for n in names]
 
 
+def identify(f: Folder) -> list[str]:
+    """The held-out torque errors before and after, the payload, friction and bodies; the base
+    parameters' names and deviations (their covariance stays in the file)."""
+    d = f.json("identify.json")
+    src = "identify.json"
+    n = len(d.get("rms_identified", {}).get("test") or [])
+    rms = table(["joint", "RMS URDF, test (N m)", "RMS identified, test (N m)", "RMS URDF, train (N m)",
+                 "RMS identified, train (N m)", "max |error| identified, test (N m)"],
+                [[i + 1, cell(d, src, f"rms_urdf/test/{i}"), cell(d, src, f"rms_identified/test/{i}"),
+                  cell(d, src, f"rms_urdf/train/{i}"), cell(d, src, f"rms_identified/train/{i}"),
+                  cell(d, src, f"max_abs_identified_test/{i}")] for i in range(n)])
+    facts = table(["quantity", "value"], [
+        ["samples (train + test)", f"{fmt(d.get('samples'))} ({fmt(d.get('train'))} + {fmt(d.get('test'))})"],
+        ["condition number of the base regressor", cell(d, src, "condition_number")],
+        ["physically consistent", "yes" if d.get("physically_consistent") else "no"],
+        ["friction smoothing ε (rad/s)", cell(d, src, "friction_smoothing")]])
+    parts = [section("Torque prediction on the held-out part", rms, facts)]
+    if "payload" in d:
+        pl = d["payload"]
+        parts.append(section("Payload on the last body", table(["quantity", "value"], [
+            ["mass (kg)", cell(d, src, "payload/mass")],
+            *[[f"centre of mass {a} (m)", cell(d, src, f"payload/com/{k}")] for k, a in enumerate("xyz")],
+            ["inertia at the centre of mass (kg m²)", "; ".join(", ".join(fmt(x) for x in row)
+                                                               for row in pl.get("inertia", []))]])))
+    fr = d.get("friction") or []
+    if fr:
+        parts.append(section("Friction per joint: τ_f = f_v q̇ + f_c tanh(q̇/ε) + f_0", table(
+            ["joint", "viscous f_v (N m s/rad)", "Coulomb f_c (N m)", "offset f_0 (N m)"],
+            [[i + 1, cell(d, src, f"friction/{i}/viscous"), cell(d, src, f"friction/{i}/coulomb"),
+              cell(d, src, f"friction/{i}/offset")] for i in range(len(fr))])))
+    bodies = d.get("bodies") or []
+    if bodies:
+        parts.append(section("Bodies", generic(bodies, src, "bodies")))
+    base = d.get("base_parameters") or {}
+    names = base.get("names") or []
+    parts.append(section(f"Base parameters ({len(names)}; their covariance is in identify.json)", table(
+        ["base parameter (the standard parameters it groups)", "value", "standard deviation"],
+        [[nm, cell(d, src, f"base_parameters/values/{k}"), cell(d, src, f"base_parameters/std/{k}")]
+         for k, nm in enumerate(names)])))
+    return parts
+
+
 def generic_json(name: str) -> Callable[[Folder], list[str]]:
     """Sections for an output set marked by ``name``: its JSON as tables."""
     def build(f: Folder) -> list[str]:
@@ -246,7 +298,8 @@ KINDS: tuple[tuple[str, str, Callable[[Folder], list[str]], str], ...] = (
     ("compare", "compare.json", compare, "fxsmc compare"),
     ("verify", "verify.json", verify, "fxsmc verify"),
     ("tune", "tune.json", tune, "fxsmc tune"),
-    ("identify", "identify.json", generic_json("identify.json"), "fxsmc identify"),
+    ("identify", "identify.json", identify, "fxsmc identify"),
+    ("excite", "excite.json", generic_json("excite.json"), "fxsmc excite"),
     ("simulate", "metrics.json", simulate, "fxsmc simulate"),
     ("reproduce", "*.json", reproduce, "fxsmc reproduce"),
 )
