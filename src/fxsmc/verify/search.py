@@ -47,12 +47,17 @@ def worst_case(scenario_data: dict, cfg: VerifyConfig, t_final: float, *, maxite
         return -st
 
     start = time.perf_counter()
-    res = differential_evolution(objective, [bounds[j] for j in free], vectorized=True, updating="deferred",
-                                 maxiter=maxiter, popsize=popsize, seed=cfg.seed, polish=False, tol=0.0)
     n = len(cfg.q0)
+    if not free:  # every coordinate fixed: the box is one point, which is the worst case (and the best)
+        objective(np.empty((0, 1)))
+        generations, method = 0, "the single point of a box with every coordinate fixed (no search needed)"
+    else:
+        res = differential_evolution(objective, [bounds[j] for j in free], vectorized=True, updating="deferred",
+                                     maxiter=maxiter, popsize=popsize, seed=cfg.seed, polish=False, tol=0.0)
+        generations, method = int(res.nit), "scipy.optimize.differential_evolution"
     c = best["columns"]
-    return dict(method="scipy.optimize.differential_evolution", maxiter=maxiter, popsize=popsize,
-                evaluations=evaluations, generations=int(res.nit), wall_time_s=time.perf_counter() - start,
+    return dict(method=method, maxiter=maxiter, popsize=popsize,
+                evaluations=evaluations, generations=generations, wall_time_s=time.perf_counter() - start,
                 q0=[c[f"q0_{i + 1}"] for i in range(n)], dq0=[c[f"dq0_{i + 1}"] for i in range(n)],
                 factors={k: v for k, v in c.items() if not k.startswith(("q0_", "dq0_"))},
                 settling_time=best["value"] if best["settled"] else None, settled=best["settled"],

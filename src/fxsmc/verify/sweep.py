@@ -24,8 +24,6 @@ from .batch_rows import run_chunk
 from .config import VerifyError
 
 TEXT_COLUMNS = ("status", "message")
-#: seconds to wait for a dask scheduler named with --scheduler
-SCHEDULER_TIMEOUT = 5.0
 
 
 def fingerprint(scenario_data: dict, verify: dict, chunk: int, extra: dict | None) -> str:
@@ -75,24 +73,47 @@ class Journal:
         self.header: list[str] | None = None
 
     def load(self, chunk: int, starts: int) -> dict[int, list[list[str]]]:
-        """Complete chunks already recorded (chunk index -> rows); raises on another sweep's journal."""
+        """Complete chunks already recorded (chunk index -> rows). Raises, before any run, on
+        another sweep's journal and on a damaged row (naming its line); only a torn last line
+        (a kill during a write, which ends every chunk with a newline) is dropped."""
         text = self.path.read_text()
         lines = text.split("\n")
         if not lines or lines[0] != f"# fxsmc verify journal {self.stamp}":
             raise VerifyError(f"--resume: {self.path} belongs to a sweep with other settings; run without --resume "
                               "to start over")
         body = lines[1:] if text.endswith("\n") else lines[1:-1]  # a torn last line is dropped
-        body = [ln for ln in body if ln]
-        if not body:
+        reader = csv.reader(body)
+        self.header = header = next((r for r in reader if r), None)
+        if header is None:
             return {}
-        rows = list(csv.reader(body))
-        self.header = rows[0]
         chunks: dict[int, list[list[str]]] = {}
-        for row in rows[1:]:
-            if len(row) == len(self.header):
+        seen: set[str] = set()
+        for row in reader:
+            if row:
+                self._check(row, reader.line_num + 1, starts, seen)  # +1: the stamp line
                 chunks.setdefault(int(row[0]) // chunk, []).append(row)
         expected = lambda c: min(chunk, starts - c * chunk)  # noqa: E731
         return {c: rs for c, rs in chunks.items() if len(rs) == expected(c)}
+
+    def _check(self, row: list[str], line_no: int, starts: int, seen: set[str]) -> None:
+        def bad(what):
+            return VerifyError(f"--resume: {self.path} line {line_no} is damaged ({what}); the journal cannot be "
+                               "continued: run without --resume to start the sweep over")
+
+        if len(row) != len(self.header):
+            raise bad(f"{len(row)} fields where the header has {len(self.header)}")
+        for name, cell in zip(self.header, row):
+            if name in TEXT_COLUMNS:
+                continue
+            try:
+                value = int(cell) if name == "run" else float(cell)
+            except ValueError:
+                raise bad(f"column {name} = {cell!r} is not a number") from None
+            if name == "run" and not 0 <= value < starts:
+                raise bad(f"run {value} is outside 0..{starts - 1}")
+        if row[0] in seen:
+            raise bad(f"run {row[0]} is recorded twice")
+        seen.add(row[0])
 
     def start(self, kept: dict[int, list[list[str]]]) -> None:
         """Begin a fresh journal holding only the complete chunks ``kept``."""
@@ -106,13 +127,19 @@ class Journal:
 
     def append(self, rows: dict[str, np.ndarray]) -> None:
         text = format_rows(rows)
-        if self.header is None:
+        header = self.header is None
+        if header:
+            text = ",".join(rows) + "\n" + text
+        try:
+            with open(self.path, "a") as fh:
+                fh.write(text)
+                fh.flush()
+                os.fsync(fh.fileno())
+        except OSError as exc:  # a full disk: the chunks before this one are whole (each ends with its newline)
+            raise VerifyError(f"--out: the journal {self.path} could not be written ({exc.strerror or exc}); free "
+                              "space and run again with --resume") from None
+        if header:
             self.header = list(rows)
-            text = ",".join(self.header) + "\n" + text
-        with open(self.path, "a") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
 
 
 def run_sweep(scenario_data: dict, columns: dict[str, np.ndarray], *, chunk: int, journal: Journal, resume: bool,
@@ -126,6 +153,13 @@ def run_sweep(scenario_data: dict, columns: dict[str, np.ndarray], *, chunk: int
     starts = len(next(iter(columns.values())))
     n_chunks = -(-starts // chunk)
     kept = journal.load(chunk, starts) if resume and journal.path.exists() else {}
+    client = cluster = None
+    if backend == "dask":  # connected and checked before the journal is touched: a refused cluster changes nothing
+        from .cluster import connect
+
+        client, cluster = connect(scheduler, workers)
+    elif backend != "local":
+        raise VerifyError(f"--backend must be 'local' or 'dask', got {backend!r}")
     journal.start(kept)
     todo = [c for c in range(n_chunks) if c not in kept]
     steps, busy = 0, 0.0
@@ -155,21 +189,29 @@ def run_sweep(scenario_data: dict, columns: dict[str, np.ndarray], *, chunk: int
             finished.count += 1
             finished(rows, stats)
     elif backend == "dask":
-        client, cluster = _dask_client(scheduler, workers)
+        from .cluster import checked_chunk, lost, worker_stamp
+
         try:
             from dask.distributed import as_completed
 
-            futures = [client.submit(run_chunk, scenario_data, *piece(c), 1, extra, pure=False) for c in todo]
+            stamp = worker_stamp()
+            futures = [client.submit(checked_chunk, stamp, scenario_data, *piece(c), 1, extra, pure=False)
+                       for c in todo]
             for fut in as_completed(futures):
-                rows, stats = fut.result()
+                try:
+                    rows, stats = fut.result()
+                except VerifyError:
+                    raise
+                except Exception as exc:
+                    if client.status in ("running", "connecting") and not _cancelled(exc):
+                        raise  # a chunk's own error: not the scheduler's
+                    raise lost(scheduler, finished.count, len(todo), journal.path) from None
                 finished.count += 1
                 finished(rows, stats)
         finally:
             client.close()
             if cluster is not None:
                 cluster.close()
-    else:
-        raise VerifyError(f"--backend must be 'local' or 'dask', got {backend!r}")
     wall = time.perf_counter() - t_start
     header, lines = _read_all(journal.path)
     rows = parse_rows(header, sorted(lines, key=lambda r: int(r[0])))
@@ -185,18 +227,9 @@ def _read_all(path: Path) -> tuple[list[str], list[list[str]]]:
     return rows[0], rows[1:]
 
 
-def _dask_client(scheduler: str | None, workers: int):
-    try:
-        from dask.distributed import Client, LocalCluster
-    except ImportError:
-        raise VerifyError("--backend dask needs dask.distributed: pip install 'fxsmc[dask]'") from None
-    if scheduler:
-        try:
-            return Client(scheduler, timeout=SCHEDULER_TIMEOUT), None
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise VerifyError(f"--scheduler {scheduler}: no dask scheduler answered within {SCHEDULER_TIMEOUT:g} s "
-                              f"({type(exc).__name__})") from None
-    # worker threads in this process: the compiled batch releases the GIL (nogil), and every worker
-    # shares the one compilation
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=False, dashboard_address=None)
-    return Client(cluster), cluster
+def _cancelled(exc: BaseException) -> bool:
+    """A future cancelled by the client (the scheduler went away), not a chunk that raised."""
+    import asyncio
+    import concurrent.futures
+
+    return isinstance(exc, (asyncio.CancelledError, concurrent.futures.CancelledError)) or "Cancelled" in type(exc).__name__
