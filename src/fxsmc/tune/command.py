@@ -16,6 +16,7 @@ import numpy as np
 from .. import plotting
 from .._io import output_set, save_figure, write_json, write_text
 from ..scenario import ScenarioError, build
+from ..verify.outdir import owned, preflight
 from . import study as st
 from .choose import choose
 from .config import TuneConfig, TuneError, parse_tune
@@ -25,6 +26,7 @@ from .problem import Evaluation, Problem, law_parameters
 from .rule import boundary_layer_rule
 from .space import SPACES, restrict
 from .starts import sample_starts
+from .workers import TARGET, run_workers
 
 
 @dataclass
@@ -52,8 +54,17 @@ def read_scenario(path: Path) -> dict:
         raise TuneError(f"{path}: not valid TOML: {exc}") from None
 
 
+def default_storage(out: Path, workers: int = 1) -> str:
+    """The study beside the outputs: an existing study.db or study.journal, else SQLite for one
+    process and Optuna's journal file (no server, safe for several processes) for more."""
+    db, journal = out / "study.db", out / "study.journal"
+    if db.exists() or (workers == 1 and not journal.exists()):
+        return f"sqlite:///{db}"
+    return str(journal)
+
+
 def plan(path: Path, out: Path, *, storage: str | None = None, prefer: str | None = None,
-         controllers: list[str] | None = None, trials: int | None = None) -> Plan:
+         controllers: list[str] | None = None, trials: int | None = None, workers: int = 1) -> Plan:
     """Check the scenario, its [tune] table and the options; build one Problem per law."""
     data = read_scenario(path)
     tune_raw = data.get("tune", {})
@@ -91,7 +102,7 @@ def plan(path: Path, out: Path, *, storage: str | None = None, prefer: str | Non
         except ValueError as exc:
             raise TuneError(f"[controller] the fixed parameters are not valid for {name}: {exc}") from None
     starts, held_out = sample_starts(config, sc.reference)
-    url = storage or f"sqlite:///{Path(out).resolve() / 'study.db'}"
+    url = storage or default_storage(Path(out).resolve(), workers)
     return Plan(data, Path(path), config, laws, problems, spaces, starts, held_out, url, prefer)
 
 
@@ -102,22 +113,33 @@ def study_name(law: str) -> str:
     return f"fxsmc-tune-{law}"
 
 
-def tune(path, out, *, storage=None, resume=False, prefer=None, controllers=None, trials=None, progress=None) -> dict:
+def tune(path, out, *, storage=None, resume=False, prefer=None, controllers=None, trials=None, progress=None,
+         workers: int = 1, heartbeat: int = 10) -> dict:
     """Run the studies and write the outputs into ``out``; returns the tune.json mapping.
 
-    ``progress(law, done, total, pareto_size)`` is called after every trial.
+    ``workers`` > 1 runs the trials in that many processes (:mod:`fxsmc.tune.workers`);
+    ``heartbeat`` is the seconds between a running trial's heartbeats on an RDB storage (a dead
+    process's trial is failed and retried after three). ``progress(law, done, total,
+    pareto_size)`` is called as trials complete.
     """
-    out = Path(out)
-    p = plan(path, out, storage=storage, prefer=prefer, controllers=controllers, trials=trials)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise TuneError(f"--workers must be an integer >= 1, got {workers!r}")
+    if isinstance(heartbeat, bool) or not isinstance(heartbeat, int) or heartbeat < 1:
+        raise TuneError(f"--heartbeat must be an integer >= 1 (seconds), got {heartbeat!r}")
+    p = plan(path, out, storage=storage, prefer=prefer, controllers=controllers, trials=trials, workers=workers)
     if p.config.trials == 0 and not resume:
         raise TuneError("--trials 0 rewrites the outputs of an existing study: pass --resume")
-    if out.exists() and not out.is_dir():
-        raise TuneError(f"--out {out} exists and is not a folder")
+    out = preflight(Path(out), keep_others=True)  # a parent or a set that cannot be written: now, not after the trials
+    with owned(out, "tune"):  # one run per --out: a second is refused here, before it opens the study
+        return _run(p, out, storage, resume, controllers, progress, workers, heartbeat)
+
+
+def _run(p: Plan, out: Path, storage, resume, controllers, progress, workers: int, heartbeat: int) -> dict:
     created = not out.exists()
     if storage is None:
         out.mkdir(parents=True, exist_ok=True)
     try:
-        db = st.open_storage(p.storage_url)
+        db = st.open_storage(p.storage_url, heartbeat)
         digests = {law: st.scenario_hash(p.data, law, p.config.fingerprint()) for law in p.laws}
         for law in p.laws:  # every check before the first study is created
             if not st.check_study(db, study_name(law), digests[law], resume, p.storage_url) and p.config.trials == 0:
@@ -131,12 +153,23 @@ def tune(path, out, *, storage=None, resume=False, prefer=None, controllers=None
         study = st.open_study(db, study_name(law), digests[law], len(p.config.objectives), p.config.sampler,
                               p.config.seed)
         t0 = time.perf_counter()
-        first = len(st.completed(study))
-        if p.config.trials:
-            st.optimize(study, p.problems[law], p.spaces[law], p.starts, p.config.trials,
+        first = st.count(study)
+        target = first + p.config.trials
+        study.set_user_attr(TARGET, target)  # what --join processes run to
+        shared = None
+        if p.config.trials and workers == 1:
+            st.optimize(study, p.problems[law], p.spaces[law], p.starts, target,
                         None if progress is None else
                         (lambda done, size, law=law: progress(law, done - first, p.config.trials, size)))
-        results[law] = summarise(p, law, study, time.perf_counter() - t0, digests[law])
+        elif p.config.trials:
+            def polled(done, law=law, study=study):
+                if progress is not None:
+                    size = len(st.feasible_front(st.completed(study), p.config.objectives))
+                    progress(law, done - first, p.config.trials, size)
+
+            shared = run_workers(p, law, study, db, out, workers, target, heartbeat, controllers, polled)
+        results[law] = summarise(p, law, study, time.perf_counter() - t0, digests[law], st.count(study) - first)
+        results[law]["processes"] = shared or dict(workers=1)
     report = dict(results[p.laws[0]])
     report["wall_time_s"] = time.perf_counter() - start
     if len(p.laws) > 1:
@@ -163,7 +196,7 @@ def tune(path, out, *, storage=None, resume=False, prefer=None, controllers=None
     return report
 
 
-def summarise(p: Plan, law: str, study, wall: float, digest: str) -> dict:
+def summarise(p: Plan, law: str, study, wall: float, digest: str, added: int | None = None) -> dict:
     """Front, chosen point, held-out checks and the figure of one law's study."""
     names = p.config.objectives
     problem = p.problems[law]
@@ -197,7 +230,8 @@ def summarise(p: Plan, law: str, study, wall: float, digest: str) -> dict:
                        dq0=p.config.dq0.tolist(), sampler="box vertices + scrambled Sobol; held-out: the next Sobol points"),
         "space": {k: [d.low, d.high] + (["log"] if d.log else []) for k, d in p.spaces[law].items()},
         "trials": len(trials), "feasible": sum(bool(t.user_attrs.get("feasible")) for t in trials),
-        "trials_this_run_per_s": p.config.trials / wall if p.config.trials and wall > 0 else None,
+        "trials_this_run": added,
+        "trials_this_run_per_s": added / wall if added and wall > 0 else None,
         "pareto": pareto, "chosen": chosen, "held_out": held, "best": best,
         "scenario_gains": dict(params=own.params, objectives=_pick(own.objectives, names), feasible=own.feasible,
                                constraints=own.constraints, message=own.message, held_out=_held(own_held, names)),
@@ -237,9 +271,8 @@ def _clean(x):
 
 def _remove_new(out: Path) -> None:
     """Undo the folder this run created (and the empty study file it put there)."""
-    db = out / "study.db"
-    if db.exists():
-        db.unlink()
+    for name in ("study.db", "study.journal"):
+        (out / name).unlink(missing_ok=True)
     try:
         out.rmdir()
     except OSError:

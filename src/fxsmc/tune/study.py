@@ -1,9 +1,17 @@
 """The Optuna study: its storage, its identity (a hash of the scenario) and its trials.
 
-The study lives in an RDB storage (SQLite by default; any SQLAlchemy URL, so several machines
-can tune one study at once, each with ``--resume``). Its user attributes hold the scenario's
-hash; a resumed study from another scenario is refused before any trial runs, and a study is
-never deleted or rewritten: trials are only added.
+Storages (``--storage``): any SQLAlchemy URL through Optuna's RDB storage (SQLite, the default
+for one process; PostgreSQL, for processes on several machines), or a path ending in
+``.journal``: Optuna's journal file storage, for several processes on one machine without a
+server (the default with ``--workers`` > 1). An RDB storage runs Optuna's heartbeat: a trial whose
+process died (kill -9, a lost machine) is marked failed once its heartbeat is older than the grace
+period, and :class:`optuna.storages.RetryFailedTrialCallback` queues it again with the same
+parameters. Optuna's journal storage has no heartbeat; there the process that started the
+workers fails a dead worker's trial itself (:func:`fail_dead_workers`) and queues it through the
+same callback.
+
+A study's user attributes hold the scenario's hash; a resumed study from another scenario is
+refused before any trial runs, and a study is never deleted or rewritten: trials are only added.
 """
 
 from __future__ import annotations
@@ -11,6 +19,8 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import os
+import socket
 from collections.abc import Callable
 
 import numpy as np
@@ -26,13 +36,49 @@ def scenario_hash(data: dict, law: str, fingerprint: dict) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def open_storage(url: str):
-    import optuna
+#: a --storage ending so is Optuna's journal file storage, anything with "://" an SQLAlchemy URL
+JOURNAL_SUFFIX = ".journal"
+#: retries of a trial whose process died (then it stays failed)
+MAX_RETRY = 3
 
+
+def is_journal(url: str) -> bool:
+    return "://" not in url and url.endswith(JOURNAL_SUFFIX)
+
+
+def open_storage(url: str, heartbeat: int = 10):
+    """Optuna's storage for ``url``; an RDB storage with a heartbeat every ``heartbeat`` s and a
+    grace period of three beats."""
+    import optuna
+    from optuna.storages import RetryFailedTrialCallback
+
+    if "://" not in url:
+        if not is_journal(url):
+            raise TuneError(f"--storage {url!r} is neither a database URL (sqlite:///..., postgresql://...) nor a "
+                            f"journal file (a path ending in {JOURNAL_SUFFIX})")
+        from optuna.storages.journal import JournalFileBackend
+
+        try:
+            return optuna.storages.JournalStorage(JournalFileBackend(url))
+        except OSError as exc:
+            raise TuneError(f"--storage {url!r} cannot be opened: {exc.strerror or exc}") from None
+    kwargs = dict(connect_args={"timeout": 60}) if url.startswith("sqlite") else {}  # several writers wait their turn
     try:
-        return optuna.storages.RDBStorage(url)
+        return optuna.storages.RDBStorage(url, engine_kwargs=kwargs, heartbeat_interval=heartbeat,
+                                          grace_period=3 * heartbeat,
+                                          failed_trial_callback=RetryFailedTrialCallback(max_retry=MAX_RETRY))
     except Exception as exc:  # SQLAlchemy's errors vary by backend; all mean "cannot open"
         raise TuneError(f"--storage {url!r} cannot be opened: {type(exc).__name__}: {exc}".split("\n")[0]) from None
+
+
+def sampler_seed(seed: int, existing: int, worker: int) -> int:
+    """The sampler's seed for a process that starts on a study of ``existing`` trials as worker
+    ``worker``: the [tune] seed for a fresh study's first process (reproducible), and a distinct
+    seed derived from all three otherwise. A resumed or parallel sampler seeded like the first
+    would draw the first run's startup points again (each a repeated trial)."""
+    if existing == 0 and worker == 0:
+        return seed
+    return int(np.random.SeedSequence([seed, existing, worker]).generate_state(1)[0])
 
 
 def study_exists(storage, name: str) -> bool:
@@ -57,13 +103,16 @@ def check_study(storage, name: str, digest: str, resume: bool, url: str) -> bool
     return True
 
 
-def open_study(storage, name: str, digest: str, directions: int, sampler_name: str, seed: int):
-    """Create the study (with the scenario's hash) or load it; call :func:`check_study` first."""
+def open_study(storage, name: str, digest: str, directions: int, sampler_name: str, seed: int, worker: int = 0):
+    """Create the study (with the scenario's hash) or load it, with a sampler seeded for this
+    process (:func:`sampler_seed`); call :func:`check_study` first."""
     import optuna
 
     exists = study_exists(storage, name)
-    study = optuna.create_study(storage=storage, study_name=name, sampler=_sampler(sampler_name, seed, directions),
-                                load_if_exists=exists, directions=["minimize"] * directions)
+    existing = len(optuna.load_study(study_name=name, storage=storage).trials) if exists else 0
+    sampler = _sampler(sampler_name, sampler_seed(seed, existing, worker), directions)
+    study = optuna.create_study(storage=storage, study_name=name, sampler=sampler, load_if_exists=exists,
+                                directions=["minimize"] * directions)
     if not exists:
         study.set_user_attr("scenario_hash", digest)
     return study
@@ -76,7 +125,9 @@ def _sampler(name: str, seed: int, directions: int):
 
     if name == "nsga2":
         return optuna.samplers.NSGAIISampler(seed=seed, population_size=20 if directions == 1 else 50)
-    return optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=10)
+    # constant_liar: a running trial counts as a poor one, so parallel workers do not all sample
+    # the same promising point
+    return optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=10, constant_liar=True)
 
 
 def completed(study) -> list:
@@ -105,11 +156,25 @@ def feasible_front(trials, names) -> list:
     return [good[i] for i in pareto_indices(points)]
 
 
-def optimize(study, problem, space: dict, starts, trials: int, on_trial: Callable[[int, int], None] | None = None):
-    """Run ``trials`` more trials; each is one batch over ``starts``."""
+def count(study, *states) -> int:
+    import optuna
+
+    states = states or (optuna.trial.TrialState.COMPLETE,)
+    return len(study.get_trials(deepcopy=False, states=states))
+
+
+def optimize(study, problem, space: dict, starts, target: int, on_trial: Callable[[int, int], None] | None = None):
+    """Run trials until the study holds ``target`` complete trials (this process's and any other
+    worker's); each trial is one batch over ``starts``. A trial queued again after its process
+    died (RetryFailedTrialCallback) comes back with its parameters fixed and runs first."""
+    import optuna
+    from optuna.study import MaxTrialsCallback
+
     names = problem.objectives
+    worker = f"{socket.gethostname()}:{os.getpid()}"
 
     def objective(trial):
+        trial.set_user_attr("worker", worker)  # who ran it: a dead worker's trial is found by this
         params = {k: trial.suggest_float(k, d.low, d.high, log=d.log) for k, d in space.items()}
         ev = problem.evaluate(params, starts)
         trial.set_user_attr("objectives", ev.objectives)
@@ -126,4 +191,24 @@ def optimize(study, problem, space: dict, starts, trials: int, on_trial: Callabl
             done = completed(study)
             on_trial(len(done), len(feasible_front(done, names)))
 
-    study.optimize(objective, n_trials=trials, callbacks=[callback], gc_after_trial=False)
+    if count(study) >= target:
+        return
+    stop = MaxTrialsCallback(target, states=(optuna.trial.TrialState.COMPLETE,))
+    study.optimize(objective, n_trials=None, callbacks=[stop, callback], gc_after_trial=False)
+
+
+def fail_dead_workers(study, storage, dead: set[str]) -> list[int]:
+    """Mark failed the running trials of the workers ``dead`` ("host:pid", processes known to be
+    gone) and queue them again through the storage's retry callback (the heartbeat's job on an
+    RDB storage, done here for the journal storage, which has none). Returns their numbers."""
+    import optuna
+    from optuna.storages import RetryFailedTrialCallback
+
+    failed = []
+    running = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
+    for trial in running:
+        if trial.user_attrs.get("worker") in dead:
+            storage.set_trial_state_values(trial._trial_id, optuna.trial.TrialState.FAIL)
+            RetryFailedTrialCallback(max_retry=MAX_RETRY)(study, storage.get_trial(trial._trial_id))
+            failed.append(trial.number)
+    return failed
