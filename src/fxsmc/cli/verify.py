@@ -30,6 +30,8 @@ def verify(
         s = run_verify(scenario, out, search=search, backend=backend, scheduler=scheduler, resume=resume, yes=yes,
                        chunk=chunk, threads=threads, progress=update)
     st, b = s["settling_time"], s["bound"]
+    rate = s.get("throughput_traj_steps_per_s")
+    done = f"{out} already holds this finished sweep: nothing to resume" if s.get("resumed_finished") else f"wrote {out}"
     say(f"{s['starts']} starts: settled {100 * s['settled_fraction']:.2f} %, settling time max {st['max']} s, "
-        f"p99 {st['p99']} s; T_max {b['T_max']} s; {s['throughput_traj_steps_per_s']:.3g} "
-        f"trajectory-steps/s; wrote {out}")
+        f"p99 {st['p99']} s; T_max {b['T_max']} s; {'n/a' if rate is None else f'{rate:.3g}'} "
+        f"trajectory-steps/s; {done}")

@@ -5,10 +5,10 @@ for one process; PostgreSQL, for processes on several machines), or a path endin
 ``.journal``: Optuna's journal file storage, for several processes on one machine without a
 server (the default with ``--workers`` > 1). An RDB storage runs Optuna's heartbeat: a trial whose
 process died (kill -9, a lost machine) is marked failed once its heartbeat is older than the grace
-period, and :class:`optuna.storages.RetryFailedTrialCallback` queues it again with the same
-parameters. Optuna's journal storage has no heartbeat; there the process that started the
-workers fails a dead worker's trial itself (:func:`fail_dead_workers`) and queues it through the
-same callback.
+period, and :class:`optuna.storages.RetryHeartbeatStaleTrialCallback` (formerly
+``RetryFailedTrialCallback``) queues it again with the same parameters. Optuna's journal storage
+has no heartbeat; there the process that started the workers fails a dead worker's trial itself
+(:func:`fail_dead_workers`) and queues it through the same callback.
 
 A study's user attributes hold the scenario's hash; a resumed study from another scenario is
 refused before any trial runs, and a study is never deleted or rewritten: trials are only added.
@@ -21,6 +21,7 @@ import json
 import logging
 import os
 import socket
+import warnings
 from collections.abc import Callable
 
 import numpy as np
@@ -50,7 +51,7 @@ def open_storage(url: str, heartbeat: int = 10):
     """Optuna's storage for ``url``; an RDB storage with a heartbeat every ``heartbeat`` s and a
     grace period of three beats."""
     import optuna
-    from optuna.storages import RetryFailedTrialCallback
+    from optuna.storages import RetryHeartbeatStaleTrialCallback
 
     if "://" not in url:
         if not is_journal(url):
@@ -64,9 +65,11 @@ def open_storage(url: str, heartbeat: int = 10):
             raise TuneError(f"--storage {url!r} cannot be opened: {exc.strerror or exc}") from None
     kwargs = dict(connect_args={"timeout": 60}) if url.startswith("sqlite") else {}  # several writers wait their turn
     try:
-        return optuna.storages.RDBStorage(url, engine_kwargs=kwargs, heartbeat_interval=heartbeat,
-                                          grace_period=3 * heartbeat,
-                                          failed_trial_callback=RetryFailedTrialCallback(max_retry=MAX_RETRY))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)  # the heartbeat is "experimental"
+            return optuna.storages.RDBStorage(
+                url, engine_kwargs=kwargs, heartbeat_interval=heartbeat, grace_period=3 * heartbeat,
+                heartbeat_stale_trial_callback=RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY))
     except Exception as exc:  # SQLAlchemy's errors vary by backend; all mean "cannot open"
         raise TuneError(f"--storage {url!r} cannot be opened: {type(exc).__name__}: {exc}".split("\n")[0]) from None
 
@@ -166,7 +169,7 @@ def count(study, *states) -> int:
 def optimize(study, problem, space: dict, starts, target: int, on_trial: Callable[[int, int], None] | None = None):
     """Run trials until the study holds ``target`` complete trials (this process's and any other
     worker's); each trial is one batch over ``starts``. A trial queued again after its process
-    died (RetryFailedTrialCallback) comes back with its parameters fixed and runs first."""
+    died (RetryHeartbeatStaleTrialCallback) comes back with its parameters fixed and runs first."""
     import optuna
     from optuna.study import MaxTrialsCallback
 
@@ -202,13 +205,16 @@ def fail_dead_workers(study, storage, dead: set[str]) -> list[int]:
     gone) and queue them again through the storage's retry callback (the heartbeat's job on an
     RDB storage, done here for the journal storage, which has none). Returns their numbers."""
     import optuna
-    from optuna.storages import RetryFailedTrialCallback
+    from optuna.storages import RetryHeartbeatStaleTrialCallback
 
     failed = []
     running = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
     for trial in running:
         if trial.user_attrs.get("worker") in dead:
             storage.set_trial_state_values(trial._trial_id, optuna.trial.TrialState.FAIL)
-            RetryFailedTrialCallback(max_retry=MAX_RETRY)(study, storage.get_trial(trial._trial_id))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+                retry = RetryHeartbeatStaleTrialCallback(max_retry=MAX_RETRY)
+            retry(study, storage.get_trial(trial._trial_id))
             failed.append(trial.number)
     return failed

@@ -81,8 +81,17 @@ def run_workers(p, law: str, study, storage, out: Path, workers: int, target: in
         # a fresh interpreter that imports only fxsmc (never the caller's __main__, as a spawned
         # multiprocessing child would), so any script may call tune(workers=N)
         procs.append(subprocess.Popen([sys.executable, "-c", WORKER, json.dumps(args)]))
+    import optuna
+
+    host = socket.gethostname()
+    lost: dict[str, int] = {}
     try:
         while any(proc.poll() is None for proc in procs):
+            dead = {f"{host}:{proc.pid}": proc.returncode for proc in procs
+                    if proc.returncode not in (None, 0) and f"{host}:{proc.pid}" not in lost}
+            if dead:  # fail its trial now, so that a surviving worker runs the retry
+                lost.update(dead)
+                recover(study, storage, set(dead), heartbeat, wait=False)
             if progress is not None:
                 progress(st.count(study))
             time.sleep(0.5)
@@ -91,22 +100,28 @@ def run_workers(p, law: str, study, storage, out: Path, workers: int, target: in
             if proc.poll() is None:  # this process was interrupted: its workers go with it
                 proc.kill()
             proc.wait()
-    host = socket.gethostname()
-    lost = {f"{host}:{proc.pid}": proc.returncode for proc in procs if proc.returncode != 0}
-    if lost and all(code > 0 for code in lost.values()) and len(lost) == workers:
-        raise TuneError(f"every tune worker stopped with an error ({sorted(set(lost.values()))}); see their messages "
+    dead = {f"{host}:{proc.pid}": proc.returncode for proc in procs if proc.returncode != 0}
+    if dead and all(code > 0 for code in dead.values()) and len(dead) == workers:
+        raise TuneError(f"every tune worker stopped with an error ({sorted(set(dead.values()))}); see their messages "
                         "above")
-    failed = recover(study, storage, set(lost), heartbeat) if lost else []
-    rest = target - st.count(study)
-    if rest > 0:  # a dead worker's share: run here (a queued retry first)
+    lost.update(dead)
+    if lost:
+        recover(study, storage, set(lost), heartbeat, wait=True)
+    goal = max(target, st.count(study) + st.count(study, optuna.trial.TrialState.WAITING))
+    rest = goal - st.count(study)
+    if rest > 0:  # a dead worker's share, or its retried trial: run here
         _, own = study_for(p, law, heartbeat, workers + 1)
-        st.optimize(own, one_thread(p.problems[law]), p.spaces[law], p.starts, target)
+        st.optimize(own, one_thread(p.problems[law]), p.spaces[law], p.starts, goal)
+    failed = [t.number for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.FAIL,))
+              if t.user_attrs.get("worker") in lost]
     return dict(workers=workers, lost_workers=sorted(lost), failed_trials=failed, run_here=max(rest, 0))
 
 
-def recover(study, storage, dead: set[str], heartbeat: int) -> list[int]:
-    """Fail the dead workers' trials still RUNNING (queued again by the retry callback); returns
-    their numbers."""
+def recover(study, storage, dead: set[str], heartbeat: int, wait: bool) -> list[int]:
+    """Fail the dead workers' trials still RUNNING (the retry callback queues them again);
+    returns their numbers. On an RDB storage that is Optuna's heartbeat check: during the run a
+    surviving worker makes it, at the end (``wait``) this process does, past the grace period. The
+    journal storage has no heartbeat: the trials of processes known dead are failed at once."""
     import optuna
 
     running = [t for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
@@ -115,7 +130,9 @@ def recover(study, storage, dead: set[str], heartbeat: int) -> list[int]:
         return []
     if isinstance(storage, optuna.storages.JournalStorage):
         return st.fail_dead_workers(study, storage, dead)
-    time.sleep(3 * heartbeat + 1)  # past the grace period: Optuna's own stale-trial check fails them
+    if not wait:
+        return []
+    time.sleep(3 * heartbeat + 1)  # past the grace period
     optuna.storages.fail_stale_trials(study)
     return [t.number for t in running]
 
@@ -127,6 +144,8 @@ def join(path: Path, name: str, url: str, *, trials: int | None = None, heartbea
     study writes the outputs (or ``fxsmc tune --resume --trials 0`` rewrites them)."""
     from .command import plan, study_name
 
+    if trials is not None and trials < 0:
+        raise TuneError(f"--trials must be >= 0, got {trials}")
     p = plan(path, Path("."), storage=url, controllers=controllers)
     laws = [law for law in p.laws if study_name(law) == name]
     if not laws:
