@@ -5,6 +5,13 @@ scenario, gains and starts. Both measured in this run.
 
     python benchmarks/bench_tune.py                # about 5-10 minutes on 2 cores
     python benchmarks/bench_tune.py --trials 30    # a quick look
+
+With ``--scaling``: trials per second of one study run by 1 worker process and by 2 (``fxsmc
+tune --workers``; each worker runs its batches on one thread, sharing an Optuna journal file),
+both measured in this run, from the workers' start to the last trial (process start-up and the
+compiled cache's load included), with the load average of the machine:
+
+    python benchmarks/bench_tune.py --scaling --trials 40
 """
 
 from __future__ import annotations
@@ -53,11 +60,54 @@ def _time(fn) -> float:
     return time.perf_counter() - t
 
 
+def workers_rate(workers: int, trials: int, folder: Path) -> tuple[float, int, float]:
+    """(trials per second, trials, seconds) of ``trials`` trials of a fresh study run by
+    ``workers`` worker processes (the code path of ``fxsmc tune --workers``)."""
+    from fxsmc.tune import study as st
+    from fxsmc.tune.command import study_name
+    from fxsmc.tune.workers import TARGET, run_workers
+
+    out = folder / f"w{workers}"
+    out.mkdir()
+    p = plan(SCENARIO, out, storage=str(out / "study.journal"), trials=trials)
+    law = p.laws[0]
+    db = st.open_storage(p.storage_url)
+    digest = st.scenario_hash(p.data, law, p.config.fingerprint())
+    study = st.open_study(db, study_name(law), digest, len(p.config.objectives), p.config.sampler, p.config.seed)
+    study.set_user_attr(TARGET, trials)
+    t = time.perf_counter()
+    run_workers(p, law, study, db, out, workers, trials, 10, None)
+    wall = time.perf_counter() - t
+    done = st.count(study)
+    return done / wall, done, wall
+
+
+def scaling(trials: int) -> None:
+    import os
+
+    with tempfile.TemporaryDirectory() as tmp:
+        p = plan(SCENARIO, Path(tmp) / "warm", trials=1)  # the kernels compiled (and cached) before timing
+        p.problems[p.laws[0]].evaluate(p.problems[p.laws[0]].own_params(p.spaces[p.laws[0]]), p.starts)
+        print(f"{SCENARIO.name}: {trials} trials, {os.cpu_count()} cores, load average before "
+              f"{', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+        rates = {}
+        for workers in (1, 2):
+            rate, done, wall = workers_rate(workers, trials, Path(tmp))
+            rates[workers] = rate
+            print(f"{workers} worker(s): {done} trials in {wall:.1f} s, {rate:.3f} trials/s "
+                  f"(load average {os.getloadavg()[0]:.2f})")
+    print(f"2 workers / 1 worker: {rates[2] / rates[1]:.2f}x")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=300)
+    parser.add_argument("--scaling", action="store_true", help="trials/s with 2 worker processes against 1")
     args = parser.parse_args()
     warnings.simplefilter("ignore", FutureWarning)
+    if args.scaling:
+        scaling(args.trials)
+        return
     with tempfile.TemporaryDirectory() as tmp:
         p = plan(SCENARIO, Path(tmp) / "out", trials=args.trials)
         runs, steps = p.config.starts, round(p.problems[p.laws[0]].run["t_final"] / p.problems[p.laws[0]].run["dt"])
