@@ -192,7 +192,7 @@ def run_sweep(scenario_data: dict, columns: dict[str, np.ndarray], *, chunk: int
         from .cluster import checked_chunk, lost, worker_stamp
 
         try:
-            from dask.distributed import as_completed
+            from dask.distributed import KilledWorker, as_completed
 
             stamp = worker_stamp()
             futures = [client.submit(checked_chunk, stamp, scenario_data, *piece(c), 1, extra, pure=False)
@@ -202,6 +202,10 @@ def run_sweep(scenario_data: dict, columns: dict[str, np.ndarray], *, chunk: int
                     rows, stats = fut.result()
                 except VerifyError:
                     raise
+                except KilledWorker as exc:  # Dask gave up on a chunk after allowed-failures worker deaths
+                    raise VerifyError(f"--scheduler {scheduler or '(local cluster)'}: a chunk was lost with every "
+                                      f"worker that ran it ({exc}); the finished chunks are kept in {journal.path}: "
+                                      "check the workers' memory and logs, then run again with --resume") from None
                 except Exception as exc:
                     if client.status in ("running", "connecting") and not _cancelled(exc):
                         raise  # a chunk's own error: not the scheduler's
