@@ -60,9 +60,11 @@ def _time(fn) -> float:
     return time.perf_counter() - t
 
 
-def workers_rate(workers: int, trials: int, folder: Path) -> tuple[float, int, float]:
-    """(trials per second, trials, seconds) of ``trials`` trials of a fresh study run by
-    ``workers`` worker processes (the code path of ``fxsmc tune --workers``)."""
+def workers_rate(workers: int, trials: int, folder: Path) -> tuple[float, int, float, float]:
+    """(trials per second, trials, seconds, CPU seconds of the workers) of ``trials`` trials of a
+    fresh study run by ``workers`` worker processes (the code path of ``fxsmc tune --workers``)."""
+    import resource
+
     from fxsmc.tune import study as st
     from fxsmc.tune.command import study_name
     from fxsmc.tune.workers import TARGET, run_workers
@@ -75,11 +77,14 @@ def workers_rate(workers: int, trials: int, folder: Path) -> tuple[float, int, f
     digest = st.scenario_hash(p.data, law, p.config.fingerprint())
     study = st.open_study(db, study_name(law), digest, len(p.config.objectives), p.config.sampler, p.config.seed)
     study.set_user_attr(TARGET, trials)
+    cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     run_workers(p, law, study, db, out, workers, trials, 10, None)
     wall = time.perf_counter() - t
+    cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (cpu1.ru_utime + cpu1.ru_stime) - (cpu0.ru_utime + cpu0.ru_stime)
     done = st.count(study)
-    return done / wall, done, wall
+    return done / wall, done, wall, cpu
 
 
 def scaling(trials: int) -> None:
@@ -92,10 +97,10 @@ def scaling(trials: int) -> None:
               f"{', '.join(f'{x:.2f}' for x in os.getloadavg())}")
         rates = {}
         for workers in (1, 2):
-            rate, done, wall = workers_rate(workers, trials, Path(tmp))
+            rate, done, wall, cpu = workers_rate(workers, trials, Path(tmp))
             rates[workers] = rate
-            print(f"{workers} worker(s): {done} trials in {wall:.1f} s, {rate:.3f} trials/s "
-                  f"(load average {os.getloadavg()[0]:.2f})")
+            print(f"{workers} worker(s): {done} trials in {wall:.1f} s, {rate:.3f} trials/s; the workers got "
+                  f"{cpu / wall:.2f} cores ({cpu / done:.2f} CPU s a trial; load average {os.getloadavg()[0]:.2f})")
     print(f"2 workers / 1 worker: {rates[2] / rates[1]:.2f}x")
 
 
