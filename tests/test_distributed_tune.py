@@ -24,9 +24,7 @@ import pytest
 from fxsmc._io import OutputError
 from fxsmc.tune import TuneError, tune
 from fxsmc.tune.workers import join
-
-sys.path.insert(0, str(Path(__file__).parent))
-from test_tune import scenario, write  # noqa: E402  (the shortened Section 5 stand-in)
+from test_tune import scenario, write  # the shortened Section 5 stand-in
 
 optuna = pytest.importorskip("optuna")
 FXSMC = str(Path(sys.executable).parent / "fxsmc")

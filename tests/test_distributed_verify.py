@@ -202,13 +202,19 @@ def test_a_killed_scheduler_is_named_and_resume_on_a_new_one_gives_the_same_byte
     assert (out / "runs.csv").read_bytes() == reference
 
 
-def test_a_worker_with_another_fxsmc_is_refused_naming_both_stamps(cluster, scenario, tmp_path):
+def other_fxsmc(tmp_path) -> tuple[Path, str]:
+    """A copy of the package with one added comment line: (folder for PYTHONPATH, its stamp)."""
     copy = tmp_path / "other" / "fxsmc"
     shutil.copytree(Path(fxsmc.__file__).parent, copy, ignore=shutil.ignore_patterns("__pycache__"))
     with open(copy / "__init__.py", "a") as fh:
         fh.write("\n# another version\n")
     theirs = source_stamp(copy)
     assert theirs != PACKAGE_STAMP
+    return copy, theirs
+
+
+def test_a_worker_with_another_fxsmc_is_refused_naming_both_stamps(cluster, scenario, tmp_path):
+    copy, theirs = other_fxsmc(tmp_path)
     c = cluster(1)
     c.add_worker(pythonpath=str(copy.parent))
     c.wait_for(2)
@@ -217,3 +223,17 @@ def test_a_worker_with_another_fxsmc_is_refused_naming_both_stamps(cluster, scen
     assert code == 2, text
     assert theirs[:16] in text and PACKAGE_STAMP[:16] in text and "another fxsmc" in text
     assert not out.exists() and journal_rows(out) == 0
+
+
+def test_a_worker_with_another_fxsmc_joining_mid_sweep_is_refused_by_its_first_chunk(cluster, scenario, tmp_path):
+    copy, theirs = other_fxsmc(tmp_path)
+    scenario.write_text(scenario.read_text().replace("starts = 192", "starts = 1920"))  # long: it ends at the refusal
+    c = cluster(1)
+    out = tmp_path / "out"
+    proc = start_verify(scenario, out, c.address)
+    wait_rows(proc, out, 8)  # past the check before the sweep
+    c.add_worker(pythonpath=str(copy.parent))
+    code, text = finish(proc)
+    assert code == 2, text
+    assert theirs[:16] in text and PACKAGE_STAMP[:16] in text
+    assert not out.exists() and 8 <= journal_rows(out) < 1920  # the rows of the right fxsmc kept for --resume
