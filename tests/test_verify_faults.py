@@ -168,3 +168,26 @@ def test_search_on_a_box_of_one_point_evaluates_that_point(write, tmp_path):
     r = simulate(TwoLinkArm.paper_true(), FCFSMC(), paper_reference(), q0=[1.0, 1.5], t_final=1.5, dt=5e-4,
                  integrator="rk4", settling_threshold=1e-2)
     assert found["settled"] and found["settling_time"] == pytest.approx(max(r.metrics.settling_time), abs=5e-4)
+
+
+def test_a_full_disk_at_the_end_names_out_and_keeps_the_sweep_for_resume(write, tmp_path, monkeypatch):
+    import errno
+
+    import fxsmc.verify.command as command
+
+    path, out = write(), tmp_path / "out"
+    verify(path, tmp_path / "ref")
+    real = command.write_outputs
+
+    def full(folder, rows, summ):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(command, "write_outputs", full)
+    with pytest.raises(VerifyError, match=r"--out .*out: the output set could not be written \(No space left on "
+                                          r"device\); the sweep is kept in .*--resume"):
+        verify(path, out)
+    assert not out.exists() and journal_path(out).exists()
+    monkeypatch.setattr(command, "write_outputs", real)
+    s = verify(path, out, resume=True, progress=None)
+    assert s["run"]["resumed_chunks"] == s["run"]["chunks"] == 5
+    assert (out / "runs.csv").read_bytes() == (tmp_path / "ref" / "runs.csv").read_bytes()
