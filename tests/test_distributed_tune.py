@@ -213,9 +213,14 @@ def test_a_second_tune_into_one_out_is_refused_naming_it(tmp_path):
 def test_join_refuses_a_missing_study_and_another_scenario(tmp_path):
     path = write(tmp_path / "sc.toml", scenario(trials=2))
     url = str(tmp_path / "s.journal")
-    with pytest.raises(TuneError, match=f"--join {STUDY}: no such study in --storage"):
+    with pytest.raises(TuneError, match=f"--join {STUDY}: --storage .*s.journal: no such study file"):
         join(path, STUDY, url, trials=1)
+    assert not Path(url).exists()  # not created by the refused join
     tune(path, tmp_path / "out", storage=url)
+    with pytest.raises(TuneError, match="--join fxsmc-tune-nftsmc: this scenario's studies are fxsmc-tune-fcfsmc"):
+        join(path, "fxsmc-tune-nftsmc", url, trials=1)
+    with pytest.raises(TuneError, match="--join fxsmc-tune-nftsmc: no such study in --storage"):
+        join(path, "fxsmc-tune-nftsmc", url, trials=1, controllers=["nftsmc"])
     other = write(tmp_path / "other.toml", scenario(trials=2, seed=9))
     with pytest.raises(TuneError, match="made from another scenario"):
         join(other, STUDY, url, trials=1)

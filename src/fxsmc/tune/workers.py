@@ -146,6 +146,9 @@ def join(path: Path, name: str, url: str, *, trials: int | None = None, heartbea
 
     if trials is not None and trials < 0:
         raise TuneError(f"--trials must be >= 0, got {trials}")
+    file = url if st.is_journal(url) else url[len("sqlite:///"):] if url.startswith("sqlite:///") else None
+    if file is not None and not Path(file).is_file():  # opening it would create an empty study file
+        raise TuneError(f"--join {name}: --storage {url}: no such study file {file}")
     p = plan(path, Path("."), storage=url, controllers=controllers)
     laws = [law for law in p.laws if study_name(law) == name]
     if not laws:
