@@ -60,9 +60,12 @@ def _time(fn) -> float:
     return time.perf_counter() - t
 
 
-def workers_rate(workers: int, trials: int, folder: Path) -> tuple[float, int, float, float]:
-    """(trials per second, trials, seconds, CPU seconds of the workers) of ``trials`` trials of a
-    fresh study run by ``workers`` worker processes (the code path of ``fxsmc tune --workers``)."""
+def workers_rate(workers: int, trials: int, folder: Path) -> tuple[float, int, float, float, float]:
+    """(trials per second, trials, seconds, CPU seconds of the workers, trials in flight on
+    average) of ``trials`` trials of a fresh study run by ``workers`` worker processes (the code
+    path of ``fxsmc tune --workers``). Trials in flight: the trials' summed durations over the
+    span from the first start to the last end (the study's timestamps); 2 means the workers never
+    waited for each other."""
     import resource
 
     from fxsmc.tune import study as st
@@ -84,7 +87,10 @@ def workers_rate(workers: int, trials: int, folder: Path) -> tuple[float, int, f
     cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (cpu1.ru_utime + cpu1.ru_stime) - (cpu0.ru_utime + cpu0.ru_stime)
     done = st.count(study)
-    return done / wall, done, wall, cpu
+    trials = st.completed(study)
+    busy = sum((t.datetime_complete - t.datetime_start).total_seconds() for t in trials)
+    span = (max(t.datetime_complete for t in trials) - min(t.datetime_start for t in trials)).total_seconds()
+    return done / wall, done, wall, cpu, busy / span
 
 
 def scaling(trials: int) -> None:
@@ -97,10 +103,11 @@ def scaling(trials: int) -> None:
               f"{', '.join(f'{x:.2f}' for x in os.getloadavg())}")
         rates = {}
         for workers in (1, 2):
-            rate, done, wall, cpu = workers_rate(workers, trials, Path(tmp))
+            rate, done, wall, cpu, flight = workers_rate(workers, trials, Path(tmp))
             rates[workers] = rate
             print(f"{workers} worker(s): {done} trials in {wall:.1f} s, {rate:.3f} trials/s; the workers got "
-                  f"{cpu / wall:.2f} cores ({cpu / done:.2f} CPU s a trial; load average {os.getloadavg()[0]:.2f})")
+                  f"{cpu / wall:.2f} cores ({cpu / done:.2f} CPU s a trial), {flight:.2f} trials in flight on "
+                  f"average; load average {os.getloadavg()[0]:.2f}")
     print(f"2 workers / 1 worker: {rates[2] / rates[1]:.2f}x")
 
 
