@@ -19,12 +19,12 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from fxsmc._io import MARKER
-from fxsmc.scenario import BOOL, GAIN, INTEGER, NUMBER, NUMBERS, SCHEMA, STRING, TABLE
+from fxsmc.scenario import BOOL, GAIN, INTEGER, NUMBER, NUMBERS, PATH, SCHEMA, STRING, TABLE
 
 from _toml import dumps
 
 MAX_STEPS = 800
-SET = {"metrics.json", "trajectory.csv", "tracking_error.png", "torque.png", MARKER}
+SET = {"metrics.json", "trajectory.csv", "tracking_error.png", "torque.png", "report.html", "scenario.toml", MARKER}
 def fuzz(examples: int) -> settings:
     """``FXSMC_FUZZ_SCALE=10`` runs ten times as many examples (a deeper local search)."""
     return settings(max_examples=examples * int(os.environ.get("FXSMC_FUZZ_SCALE", "1")), deadline=None,
@@ -47,6 +47,7 @@ def value_of(kind: str, n: int = 2):
     ordinary = {
         NUMBER: plain_float | nasty_float, INTEGER: st.integers(-3, 70) | nasty_int, BOOL: st.booleans(),
         STRING: st.sampled_from(MARKUP) | st.text(max_size=12),
+        PATH: st.sampled_from(["ref.csv", "arm.urdf", "", " ", "a\0b", "/nonexistent/arm.urdf", ".", ".."]) | st.text(max_size=12),
         NUMBERS: st.lists(plain_float | nasty_float, min_size=n - 1, max_size=n + 1),
         GAIN: plain_float | st.lists(plain_float | nasty_float, min_size=n - 1, max_size=n + 1),
         TABLE: st.dictionaries(st.sampled_from(["l1", "l2", "m1", "m2", "I1", "I2", "g", "mass"]), plain_float | nasty_float, max_size=3),
@@ -157,7 +158,7 @@ def check_cli(content: bytes) -> None:
         if res.exit_code == 2:
             assert "error:" in res.output and not out.exists(), res.output
             return
-        assert {p.name for p in out.iterdir()} == SET, res.output
+        assert {p.name for p in out.iterdir()} - {"replay.html"} == SET, res.output
         metrics = json.loads((out / "metrics.json").read_text(), parse_constant=lambda c: math.nan)
         if res.exit_code == 0:
             assert metrics["status"] == "ok" and metrics["nonfinite"] == [], f"{metrics}\n{content!r}"

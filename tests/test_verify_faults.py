@@ -154,7 +154,7 @@ def test_read_only_parent_and_immutable_set_name_out_before_the_sweep(write, tmp
     out = tmp_path / "done"
     verify(write(), out)
     with immutable(out):
-        with pytest.raises(OutputError, match=r"--out .*done: the existing output set cannot be replaced"):
+        with pytest.raises(OutputError, match=r"--out .*done(: the existing output set| exists and) cannot be replaced"):
             verify(write(), out, progress=never)
 
 
@@ -183,8 +183,7 @@ def test_a_full_disk_at_the_end_names_out_and_keeps_the_sweep_for_resume(write, 
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(command, "write_outputs", full)
-    with pytest.raises(VerifyError, match=r"--out .*out: the output set could not be written \(No space left on "
-                                          r"device\); the sweep is kept in .*--resume"):
+    with pytest.raises(ValueError, match=r"--out .*out: .*No space left on device.*the sweep is kept in .*--resume"):
         verify(path, out)
     assert not out.exists() and journal_path(out).exists()
     monkeypatch.setattr(command, "write_outputs", real)

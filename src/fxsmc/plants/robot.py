@@ -3,7 +3,8 @@
 The nominal model (the controller's, eq. 11) is the URDF with its joints locked as asked and the
 armature, which is known. The true plant adds what the robot really is and the controller does not
 know: a payload (a point mass on the last arm joint's body), a mass scale on every link, and joint
-friction. Dynamics run in the generic compiled kernels of :mod:`fxsmc.plants.rigid_body`.
+friction. In the compiled loop the dynamics run in straight-line kernels generated for the robot
+(:mod:`fxsmc.plants.straight_kernels`), or in the generic ones of :mod:`fxsmc.plants.rigid_body`.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from .._validation import ParameterError, check_finite, check_greater, check_non
 from .base import Plant
 from .rigid_body import robot_forward, robot_inverse, robot_terms, robot_workspace_size
 from .robot_model import joint_kind, pack_model
+from .urdf_check import check_urdf
 
 from .._kinds import PLANT_ROBOT as ROBOT
 
@@ -39,6 +41,8 @@ EXAMPLES: dict[str, tuple[str, tuple[str, ...]]] = {
 _UNBOUNDED = {"JointModelRUBX": "RX", "JointModelRUBY": "RY", "JointModelRUBZ": "RZ",
               "JointModelRevoluteUnboundedUnaligned": "RevoluteUnaligned"}
 _BIG = 1e300  # Pinocchio writes "no limit" as the largest double
+#: how the compiled loop evaluates a robot (RobotArm.dynamics)
+DYNAMICS = ("straight", "generic")
 
 
 def _pinocchio():
@@ -168,6 +172,13 @@ class RobotArm(Plant):
       τ_f,i = fv q̇_i + fc tanh(q̇_i / ``friction_smoothing``), a smooth Coulomb term that reaches
       76 % of fc at |q̇| = eps (rad/s) and 99.9 % at 4 eps.
 
+    ``dynamics`` is how the compiled loop evaluates the model: ``"straight"`` (the default) runs
+    this robot's own straight-line CRBA and RNEA (:mod:`fxsmc.plants.straight_kernels`, generated
+    and compiled once per robot, cached on disk), ``"generic"`` the generic kernel of
+    :mod:`fxsmc.plants.rigid_body` (which also serves a model too large to unroll); either comes
+    through the plant function pointer of :mod:`fxsmc.plugins`, q̈ by a Cholesky solve of M.
+    The NumPy methods below (``forward_dynamics`` by ABA, ...) run the generic kernels.
+
     Build it with :meth:`from_urdf` or :meth:`example`; :meth:`nominal` drops the uncertainty.
     """
 
@@ -181,6 +192,7 @@ class RobotArm(Plant):
     friction_viscous: Any = 0.0
     friction_coulomb: Any = 0.0
     friction_smoothing: float = 1e-2
+    dynamics: str = "straight"
 
     kind: ClassVar[int] = ROBOT
 
@@ -199,6 +211,8 @@ class RobotArm(Plant):
             raise ParameterError(f"payload_com must be 3 finite numbers (m, in the frame of the last arm joint), got {self.payload_com!r}")
         check_greater("mass_scale", self.mass_scale, 0.0, "link masses and inertias times the factor")
         check_greater("friction_smoothing", self.friction_smoothing, 0.0, "eps of fc tanh(q̇/eps)")
+        if self.dynamics not in DYNAMICS:
+            raise ParameterError(f"dynamics must be one of {', '.join(repr(d) for d in DYNAMICS)}, got {self.dynamics!r}")
         arm = np.asarray(model.armature, dtype=float)
         if np.any(arm < 0) or not np.all(np.isfinite(arm)):
             raise ParameterError(f"armature must be finite and >= 0 (kg m^2), got {arm.tolist()}")
@@ -221,8 +235,9 @@ class RobotArm(Plant):
     @classmethod
     def from_urdf(cls, path, locked_joints=(), armature=0.0, payload_mass: float = 0.0, payload_com=(0.0, 0.0, 0.0),
                   mass_scale: float = 1.0, friction_viscous=0.0, friction_coulomb=0.0,
-                  friction_smoothing: float = 1e-2, name: str | None = None) -> "RobotArm":
+                  friction_smoothing: float = 1e-2, name: str | None = None, dynamics: str = "straight") -> "RobotArm":
         """An arm from a URDF file; ``locked_joints`` are names (fixed at 0) or name -> value."""
+        check_urdf(path, locked_joints, armature)  # what Pinocchio accepts silently, named (fxsmc.plants.urdf_check)
         model = load_urdf(path)
         model, pairs = lock_joints(model, locked_joints)
         model = canonical_model(model)
@@ -232,7 +247,7 @@ class RobotArm(Plant):
         return cls(model=model, name=name or os.path.splitext(os.path.basename(os.fspath(path)))[0], urdf=os.path.abspath(path),
                    locked_joints=pairs, payload_mass=payload_mass, payload_com=payload_com,
                    mass_scale=mass_scale, friction_viscous=friction_viscous, friction_coulomb=friction_coulomb,
-                   friction_smoothing=friction_smoothing)
+                   friction_smoothing=friction_smoothing, dynamics=dynamics)
 
     @classmethod
     def example(cls, name: str, **options) -> "RobotArm":
@@ -282,6 +297,40 @@ class RobotArm(Plant):
 
     def params(self) -> np.ndarray:
         return self._par
+
+    def straight_kernels(self):
+        """This robot's straight-line kernels (:class:`~fxsmc.plants.straight_kernels.StraightKernels`),
+        or None where they do not apply (``dynamics = "generic"``, a model too large to unroll,
+        ``FXSMC_STRAIGHT=off``). Generated and compiled on first use, then cached on disk."""
+        if self.dynamics != "straight":
+            return None
+        from .straight_kernels import straight_kernels
+
+        return straight_kernels(self._par)
+
+    def _terms_kernel(self):
+        kernels = self.straight_kernels()
+        return robot_terms if kernels is None else kernels.terms
+
+    def terms_function(self):
+        """``f(q, dq, M, cq, g, work)`` filling M, C q̇ + τ_f and G: the straight-line terms where
+        they apply, else the generic kernel (the real-time controller and ``fxsmc bounds`` call it
+        per state)."""
+        par, fn = self._par, self._terms_kernel()
+        return lambda q, dq, M, cq, g, work: fn(par, q, dq, M, cq, g, work)
+
+    def compiled(self):
+        """The plant as the compiled loop takes it: its terms function (the straight-line one, else
+        the generic kernel) through the plant function pointer, as a user's plant
+        (:mod:`fxsmc.plugins`), q̈ by a Cholesky solve. The loop is compiled once for every robot
+        and holds no robot kernel of its own: measured with an empty cache, compiling the generic
+        ABA and terms into the loop took 23 s of its 38 s for every scenario, two-link ones included."""
+        from .._kinds import PLANT_USER
+        from ..plugins import as_plant_terms
+        from ._dispatch import PlantData
+
+        kernels = self.straight_kernels()
+        return PlantData(PLANT_USER, self._par, as_plant_terms(robot_terms) if kernels is None else kernels.terms_function)
 
     # --- dynamics (the compiled kernels) --------------------------------------------------------
     def workspace_size(self) -> int:
@@ -339,4 +388,4 @@ class RobotArm(Plant):
         return float(ev_lo), float(ev_hi)
 
 
-__all__ = ["RobotArm", "ROBOT", "EXAMPLES", "load_urdf", "lock_joints", "canonical_model", "example_urdf"]
+__all__ = ["RobotArm", "ROBOT", "DYNAMICS", "EXAMPLES", "load_urdf", "lock_joints", "canonical_model", "example_urdf"]

@@ -7,7 +7,6 @@ checked before anything is created, so an error leaves no file behind and no stu
 from __future__ import annotations
 
 import time
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,7 +14,8 @@ import numpy as np
 
 from .. import plotting
 from .._io import output_set, save_figure, write_json, write_text
-from ..scenario import ScenarioError, build
+from ..report import write_report
+from ..scenario import ScenarioError, build, read_document
 from ..verify.outdir import owned, preflight
 from . import study as st
 from .choose import choose
@@ -46,12 +46,11 @@ class Plan:
 
 
 def read_scenario(path: Path) -> dict:
+    """The scenario mapping, file names absolute (fxsmc.scenario.read_document)."""
     try:
-        return tomllib.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise TuneError(f"scenario file not found: {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise TuneError(f"{path}: not valid TOML: {exc}") from None
+        return read_document(path)
+    except ScenarioError as exc:
+        raise TuneError(str(exc)) from None
 
 
 def default_storage(out: Path, workers: int = 1) -> str:
@@ -192,6 +191,7 @@ def _run(p: Plan, out: Path, storage, resume, controllers, progress, workers: in
                     f"Trials (feasible): {counts}; objectives {', '.join(p.config.objectives)} "
                     f"(worst start for {', '.join(WORST)}, mean for the rest); values on the held-out starts.\n\n")
             write_text(tmp / "compare_tuned.md", text + comparison_table(report["comparison"], p.config.objectives))
+        write_report(tmp, scenario=p.scenario_path, carried=out)
     report.pop("_figure", None)
     return report
 

@@ -4,11 +4,11 @@ output set whole."""
 from __future__ import annotations
 
 import json
-import tomllib
 from pathlib import Path
 
-from .._io import output_set
-from ..scenario import ScenarioError, build
+from .._io import OutputError, output_set
+from ..report import write_report
+from ..scenario import ScenarioError, build, read_document
 from .config import VerifyError, parse
 from .report import summary, theorem2_bound, write_outputs
 from .batch_rows import run_chunk
@@ -21,13 +21,12 @@ DEFAULT_CHUNK = 500
 
 
 def read_scenario(path: Path) -> tuple[dict, dict]:
-    """(scenario mapping without [verify], the [verify] table)."""
+    """(scenario mapping without [verify], the [verify] table); its file names are absolute
+    (fxsmc.scenario.read_document), so the workers build it from any folder."""
     try:
-        data = tomllib.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise VerifyError(f"scenario file not found: {path}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise VerifyError(f"{path}: not valid TOML: {exc}") from None
+        data = read_document(path)
+    except ScenarioError as exc:
+        raise VerifyError(str(exc)) from None
     verify = data.pop("verify", None)
     return data, verify
 
@@ -72,8 +71,8 @@ def verify(scenario: Path, out: Path, *, search: bool = False, backend: str = "l
         rows, counts = run_sweep(data, columns, chunk=size, journal=journal, resume=resume, backend=backend,
                                  scheduler=scheduler, workers=workers, threads=threads, extra=extra,
                                  progress=progress)
-        return _finish(sc, cfg, out, journal, rows, counts, size, sim, t_final, stamp, backend, data, search,
-                       search_maxiter, search_popsize, threads, extra)
+        return _finish(scenario, sc, cfg, out, journal, rows, counts, size, sim, t_final, stamp, backend, data,
+                       search, search_maxiter, search_popsize, threads, extra)
 
 
 def finished_sweep(out: Path, stamp: str) -> dict | None:
@@ -96,8 +95,8 @@ def finished_sweep(out: Path, stamp: str) -> dict | None:
     return old
 
 
-def _finish(sc, cfg, out, journal, rows, counts, size, sim, t_final, stamp, backend, data, search, search_maxiter,
-            search_popsize, threads, extra) -> dict:
+def _finish(scenario, sc, cfg, out, journal, rows, counts, size, sim, t_final, stamp, backend, data, search,
+            search_maxiter, search_popsize, threads, extra) -> dict:
     """The summary, the optional search, and the output set; the journal goes only once the set is in place."""
     n = sc.plant.n
     summ = summary(rows, n, theorem2_bound(sc.controller, n), t_final)
@@ -121,6 +120,9 @@ def _finish(sc, cfg, out, journal, rows, counts, size, sim, t_final, stamp, back
     try:
         with output_set(out) as tmp:
             summ["files"] = write_outputs(tmp, rows, summ)
+            summ["files"] += write_report(tmp, scenario=scenario)
+    except OutputError as exc:  # the writer names --out and why; the sweep itself is not lost
+        raise OutputError(f"{exc}; the sweep is kept in {journal.path}: run again with --resume") from None
     except OSError as exc:
         raise VerifyError(f"--out {out}: the output set could not be written ({exc.strerror or exc}); the sweep is "
                           f"kept in {journal.path}: free or fix --out and run again with --resume") from None
