@@ -11,7 +11,7 @@ from .disturbances import no_disturbance, paper_disturbance
 from .metrics import Metrics
 from .plants import Plant, TwoLinkArm, UserPlant
 from .references import constant_reference, experiment_reference, paper_reference
-from .simulation import BatchResult, Sensor, SimulationDiverged, SimulationResult, simulate, simulate_batch
+from .simulation import Actuator, BatchResult, Sensor, SimulationDiverged, SimulationResult, simulate, simulate_batch
 
 __version__ = "0.1.0"
 
@@ -20,7 +20,7 @@ __all__ = [
     "TwoLinkArm", "Plant", "UserPlant", "ParameterError",
     "paper_reference", "experiment_reference", "constant_reference",
     "paper_disturbance", "no_disturbance",
-    "simulate", "simulate_batch", "BatchResult", "SimulationResult", "SimulationDiverged", "Sensor", "Metrics",
+    "simulate", "simulate_batch", "BatchResult", "SimulationResult", "SimulationDiverged", "Sensor", "Actuator", "Metrics",
     "settling_time_bound", "SettlingTimeBound",
     "ParameterError",
 ]

@@ -32,7 +32,7 @@ from .plants import COBOT_NOMINAL, COBOT_TRUE, PAPER_NOMINAL, PAPER_TRUE, Plant,
 from .references import (constant_reference, experiment_reference, paper_reference, quintic_reference, sine_reference,
                          table_reference)
 from .signals import Signal
-from .simulation import Sensor, SimulationResult, simulate
+from .simulation import Actuator, Sensor, SimulationResult, simulate
 from .simulation.checks import INTEGRATOR_NAMES, check_run, check_signal
 
 
@@ -235,11 +235,13 @@ SCHEMA: dict[str, Table] = {
         "engine": Key(STRING, choices=ENGINES),
     }),
     "sensor": Table({"encoder_bits": Key(INTEGER), "velocity": Key(STRING, choices=("true", "difference")),
-                     "velocity_cutoff_hz": Key(NUMBER)}),
+                     "velocity_cutoff_hz": Key(NUMBER), "noise_q": Key(NUMBER), "noise_dq": Key(NUMBER),
+                     "seed": Key(INTEGER)}),
+    "actuator": Table({"delay": Key(INTEGER), "bandwidth_hz": Key(NUMBER), "torque_noise": Key(NUMBER)}),
     "output": Table({"every": Key(INTEGER)}),
 }
 #: where each argument of simulate() lives in a scenario file
-_SCENARIO_NAMES = {"keep_every": "[output] every", "sensor": "[sensor]"}
+_SCENARIO_NAMES = {"keep_every": "[output] every", "sensor": "[sensor]", "actuator": "[actuator]"}
 DEFAULT_EVERY = 10
 
 
@@ -271,6 +273,7 @@ class Scenario:
     #: the parsed document, for commands that derive new scenarios from it
     document: dict = field(default_factory=dict)
     base_dir: Path = field(default_factory=Path)
+    actuator: Actuator | None = None
 
     def run(self, progress=None, keep_every: int | None = None, controller: Controller | None = None) -> SimulationResult:
         controller = self.controller if controller is None else controller
@@ -279,12 +282,13 @@ class Scenario:
             from .engines.mujoco import simulate_mujoco
 
             sim = {k: v for k, v in self.simulation.items() if k in MUJOCO_KEYS}
-            result = simulate_mujoco(self.plant, controller, self.reference, self.disturbance, keep_every=keep, **sim)
+            result = simulate_mujoco(self.plant, controller, self.reference, self.disturbance, keep_every=keep,
+                                     actuator=self.actuator, **sim)
             if progress:
                 progress(1.0)
             return result
         return simulate(self.plant, controller, self.reference, self.disturbance, sensor=self.sensor,
-                        keep_every=keep, progress=progress, **self.simulation)
+                        actuator=self.actuator, keep_every=keep, progress=progress, **self.simulation)
 
 
 #: the [simulation] keys the MuJoCo engine takes (it integrates with RK4 at dt, no sensor model)
@@ -338,9 +342,11 @@ def build(data: dict, base_dir: str | Path = ".") -> Scenario:
         sensor = Sensor(**sensor_data) if sensor_data else None
     except ValueError as exc:
         raise ScenarioError(f"[sensor] {exc}") from None
+    actuator_data = _checked("actuator", data.get("actuator", {}), SCHEMA["actuator"].keys, ctx)
+    actuator = Actuator(**actuator_data) if actuator_data else None  # its messages name [actuator] keys
     every = _checked("output", data.get("output", {}), SCHEMA["output"].keys, ctx).get("every", DEFAULT_EVERY)
     try:
-        run = check_run(ctx.n, **sim, sensor=sensor, keep_every=every, continuous_law=controller.is_continuous,
+        run = check_run(ctx.n, **sim, sensor=sensor, actuator=actuator, keep_every=every, continuous_law=controller.is_continuous,
                         law_name=controller.name, name=scenario_name)
         for table, signal in (("reference", reference), ("disturbance", disturbance)):
             kind = data.get(table, {}).get("type", SCHEMA[table].default)
@@ -353,7 +359,7 @@ def build(data: dict, base_dir: str | Path = ".") -> Scenario:
         _check_mujoco(plant, sim, sensor)
     tables = {name: data[name] for name in COMMAND_TABLES if name in data}
     return Scenario(plant, controller, reference, disturbance, sim, sensor, every, engine, tables,
-                    tuple(_limit_warnings(plant, reference, run.t0, run.t_final)), data, Path(base_dir))
+                    tuple(_limit_warnings(plant, reference, run.t0, run.t_final)), data, Path(base_dir), actuator)
 
 
 def _check_mujoco(plant, sim: dict, sensor) -> None:

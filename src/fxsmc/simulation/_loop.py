@@ -1,22 +1,27 @@
-r"""The compiled closed loop: plant + controller + reference + disturbance + sensor + integrator.
+r"""The compiled closed loop: reference → sensor → law → saturation → actuator → plant + disturbance,
+advanced by an explicit Runge-Kutta method given as data (:mod:`.tableaus`).
 
 Everything about a run that is not a type is runtime data (the NamedTuples of
 :mod:`._system`: kind codes, packed parameters, the law as a function pointer), so the loop
 compiles once (and is cached on disk across processes); a sweep over gains, models, laws or
 initial states never recompiles.
 
-The state is ``x`` of shape (2, n): x[0] = q, x[1] = q̇.
+The state is ``x`` of shape (2, n): x[0] = q, x[1] = q̇; with a torque loop of finite bandwidth
+(:class:`~.actuator.Actuator`) a third row holds its output τ_a, integrated with q and q̇.
 
 Time stepping (fixed step)
 --------------------------
 Sample k is the state at t_k = t0 + k·dt (multiplied, not accumulated, so rounding does not
 compound). At each control instant (every ``ctrl_every`` samples) the sensor reads the state,
-the law computes τ, and τ is saturated and held (zero-order hold) until the next instant.
+the law computes τ, and τ is saturated and held (zero-order hold) until the next instant; the
+actuator delays it by whole control periods and adds its noise, and the plant receives that
+torque, or the torque loop's output τ_a driven by it.
 The metrics see every sample, as the paper's Simulink runs do. The disturbance is evaluated at
 each integrator stage.
 
 The adaptive Dormand-Prince 5(4) loop evaluates the law inside the right-hand side (continuous
-time, no hold) and takes its samples from the dense output on a uniform grid.
+time, no hold; so no delay or noise, which are per control period) and takes its samples from the
+dense output on a uniform grid.
 """
 
 from __future__ import annotations
@@ -33,10 +38,14 @@ from ..metrics import control_update, metrics_update
 from ..plants._dispatch import plant_forward, plant_terms
 from ..plugins import IN, OUT
 from ..signals import signal_eval
-from ._system import HELD, RECORD
+from ._noise import CHANNEL_DQ, CHANNEL_Q, CHANNEL_TAU, draw
+from ._system import HELD, RECORD, STATE
+from .tableaus import (DOPRI5_A, DOPRI5_C, DOPRI5_D, DOPRI5_E, EULER_B, EULER_B_DENOMINATOR, RK4_A, RK4_B,  # noqa: F401
+                       RK4_B_DENOMINATOR, RK4_C, RK4_STAGES)
 
 HD = HELD.index
 RC = RECORD.index
+ST = STATE.index
 
 
 @inline_kernel
@@ -80,17 +89,20 @@ def _control(sys_, t, ws):
 
 
 @inline_kernel
-def _measure(cfg, k, q, dq, ws):
-    """Encoder quantisation and velocity by differencing (or the true state when ideal), into
-    the rows q, q̇ of the law's input."""
+def _measure(sys_, cfg, k, j, q, dq, ws):
+    """Encoder (position noise, then quantisation) and velocity (measured with its noise, or by
+    differencing the measured positions), into the rows q, q̇ of the law's input; k is the
+    sample, j the control instant."""
     n = q.shape[0]
     qm, dqm, held = ws.x_law[IN.q], ws.x_law[IN.dq], ws.held
     quantum = cfg.quantum
+    sigma_q, sigma_dq, key = cfg.noise_q, cfg.noise_dq, sys_.noise_key
     for i in range(n):
-        qm[i] = quantum * math.floor(q[i] / quantum + 0.5) if quantum > 0.0 else q[i]
+        qi = q[i] + sigma_q * draw(key, j, CHANNEL_Q, i, n) if sigma_q > 0.0 else q[i]
+        qm[i] = quantum * math.floor(qi / quantum + 0.5) if quantum > 0.0 else qi
     if cfg.velocity == VELOCITY_TRUE:
         for i in range(n):
-            dqm[i] = dq[i]
+            dqm[i] = dq[i] + sigma_dq * draw(key, j, CHANNEL_DQ, i, n) if sigma_dq > 0.0 else dq[i]
         return
     period = cfg.dt * cfg.ctrl_every
     alpha = cfg.velocity_alpha
@@ -102,6 +114,30 @@ def _measure(cfg, k, q, dq, ws):
             held[HD.dq_filtered, i] = alpha * held[HD.dq_filtered, i] + (1.0 - alpha) * raw
         held[HD.q_prev, i] = qm[i]
         dqm[i] = held[HD.dq_filtered, i]
+
+
+@inline_kernel
+def _actuate(sys_, cfg, j, ws):
+    """The actuator's input at control instant j: the saturated command of instant j - delay
+    (zero before the first arrives) plus the torque noise, into held[tau_in]."""
+    n = ws.held.shape[1]
+    held = ws.held
+    d = cfg.delay
+    sigma, key = cfg.torque_noise, sys_.noise_key
+    if d == 0:
+        for i in range(n):
+            held[HD.tau_in, i] = held[HD.tau, i]
+    else:
+        line = ws.delay_line
+        slot = j % (d + 1)
+        for i in range(n):
+            line[slot, i] = held[HD.tau, i]
+        arrived = (j - d) % (d + 1)
+        for i in range(n):
+            held[HD.tau_in, i] = line[arrived, i] if j >= d else 0.0
+    if sigma > 0.0:
+        for i in range(n):
+            held[HD.tau_in, i] += sigma * draw(key, j, CHANNEL_TAU, i, n)
 
 
 @kernel
@@ -133,12 +169,76 @@ def _check_state(x, limit):
     return STATUS_OK
 
 
+@inline_kernel
+def _stage_slopes(sys_, t, xs, tau_in, lag, k_out, ws):
+    """Slopes of the state xs (rows q, q̇[, τ_a]) under the held actuator input: q̇, q̈ and, with a
+    torque loop, 2πf (τ_in − τ_a) (its input held like the command). False if M(q) is singular."""
+    n = xs.shape[1]
+    for i in range(n):
+        k_out[ST.q, i] = xs[ST.dq, i]
+    if xs.shape[0] > ST.tau_a:
+        for i in range(n):
+            k_out[ST.tau_a, i] = lag * (tau_in[i] - xs[ST.tau_a, i])
+        return _accel(sys_, t, xs[ST.q], xs[ST.dq], xs[ST.tau_a], k_out[ST.dq], ws)
+    return _accel(sys_, t, xs[ST.q], xs[ST.dq], tau_in, k_out[ST.dq], ws)
+
+
+@inline_kernel
+def _step_euler(sys_, t, dt, x, tau_in, lag, ws):
+    """Semi-implicit Euler (:data:`.tableaus.EULER_B`): velocity first, then the position with the
+    new velocity; the torque loop's state explicitly."""
+    n = x.shape[1]
+    K = ws.K[0]
+    if not _stage_slopes(sys_, t, x, tau_in, lag, K, ws):
+        return False
+    h = dt * (EULER_B[0] / EULER_B_DENOMINATOR)
+    for i in range(n):
+        x[ST.dq, i] += h * K[ST.dq, i]
+        x[ST.q, i] += h * x[ST.dq, i]
+    for a in range(ST.tau_a, x.shape[0]):
+        for i in range(n):
+            x[a, i] += h * K[a, i]
+    return True
+
+
+@inline_kernel
+def _step_rk4(sys_, t, dt, x, tau_in, lag, ws):
+    """One step of the explicit method of :data:`.tableaus.RK4_C`, ``RK4_A``, ``RK4_B`` over every
+    row of x, with the actuator input held."""
+    rows, n = x.shape[0], x.shape[1]
+    K, xs = ws.K, ws.stage[:rows]
+    for s in range(RK4_STAGES):
+        if s == 0:
+            if not _stage_slopes(sys_, t, x, tau_in, lag, K[0, :rows], ws):
+                return False
+            continue
+        for a in range(rows):
+            for i in range(n):
+                acc = x[a, i]
+                for m in range(s):
+                    c = RK4_A[s, m]
+                    if c != 0.0:
+                        acc += (c * dt) * K[m, a, i]
+                xs[a, i] = acc
+        if not _stage_slopes(sys_, t + RK4_C[s] * dt, xs, tau_in, lag, K[s, :rows], ws):
+            return False
+    h = dt / RK4_B_DENOMINATOR
+    for a in range(rows):
+        for i in range(n):
+            acc = RK4_B[0] * K[0, a, i]
+            for m in range(1, RK4_STAGES):
+                acc += RK4_B[m] * K[m, a, i]
+            x[a, i] += h * acc
+    return True
+
+
 @kernel
 def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
     """Process samples k_begin <= k < k_end of a fixed-step run (n_steps steps, n_steps + 1 samples).
 
-    ``x`` (2, n) is advanced in place; ``ws`` carries the held control between calls. Returns
-    (status, next k); on a non-OK status the state that failed is not recorded and the run stops.
+    ``x`` (2 or 3 rows, n) is advanced in place; ``ws`` carries the held control between calls.
+    Returns (status, next k); on a non-OK status the state that failed is not recorded and the
+    run stops.
     """
     n = x.shape[1]
     t0, dt = cfg.t0, cfg.dt
@@ -147,22 +247,25 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
     limit = cfg.divergence_limit
     method = cfg.integrator
     threshold = cfg.threshold
+    lag = cfg.lag_rate
     tau_max = sys_.tau_max
-    q, dq = x[0], x[1]
-    kq, kv, tmp = ws.kq, ws.kv, ws.tmp
-    e, qs, vs = tmp[0], tmp[1], tmp[2]
-    held_tau = ws.held[HD.tau]
+    q, dq = x[ST.q], x[ST.dq]
+    e = ws.tmp[0]
+    held_tau, tau_in = ws.held[HD.tau], ws.held[HD.tau_in]
     # countdowns instead of k % period: an integer division per step is measurable here
     to_control = (-k_begin) % ctrl_every
     to_keep = (-k_begin) % keep
+    instant = (k_begin + ctrl_every - 1) // ctrl_every  # the next control instant's index j
     for k in range(k_begin, k_end):
         t = t0 + k * dt
         if to_control == 0:
             to_control = ctrl_every
-            _measure(cfg, k, q, dq, ws)
+            _measure(sys_, cfg, k, instant, q, dq, ws)
             status = _control(sys_, t, ws)
             if status != STATUS_OK:
                 return status, k
+            _actuate(sys_, cfg, instant, ws)
+            instant += 1
             for i in range(n):
                 e[i] = q[i] - ws.x_law[IN.q_d, i]
             control_update(acc, ws.y_law[OUT.tau], held_tau, tau_max, e, threshold)
@@ -177,36 +280,11 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
         if k == n_steps:
             return STATUS_OK, k + 1
         if method == INTEGRATOR_EULER:
-            # semi-implicit (symplectic) Euler: velocity first, then position with the new velocity
-            if not _accel(sys_, t, q, dq, held_tau, kv[0], ws):
-                return STATUS_SINGULAR, k + 1
-            for i in range(n):
-                dq[i] += dt * kv[0, i]
-                q[i] += dt * dq[i]
+            ok = _step_euler(sys_, t, dt, x, tau_in, lag, ws)
         else:
-            if not _accel(sys_, t, q, dq, held_tau, kv[0], ws):
-                return STATUS_SINGULAR, k + 1
-            for i in range(n):
-                kq[0, i] = dq[i]
-                qs[i] = q[i] + 0.5 * dt * kq[0, i]
-                vs[i] = dq[i] + 0.5 * dt * kv[0, i]
-            if not _accel(sys_, t + 0.5 * dt, qs, vs, held_tau, kv[1], ws):
-                return STATUS_SINGULAR, k + 1
-            for i in range(n):
-                kq[1, i] = vs[i]
-                qs[i] = q[i] + 0.5 * dt * kq[1, i]
-                vs[i] = dq[i] + 0.5 * dt * kv[1, i]
-            if not _accel(sys_, t + 0.5 * dt, qs, vs, held_tau, kv[2], ws):
-                return STATUS_SINGULAR, k + 1
-            for i in range(n):
-                kq[2, i] = vs[i]
-                qs[i] = q[i] + dt * kq[2, i]
-                vs[i] = dq[i] + dt * kv[2, i]
-            if not _accel(sys_, t + dt, qs, vs, held_tau, kv[3], ws):
-                return STATUS_SINGULAR, k + 1
-            for i in range(n):
-                q[i] += dt / 6.0 * (kq[0, i] + 2.0 * kq[1, i] + 2.0 * kq[2, i] + vs[i])
-                dq[i] += dt / 6.0 * (kv[0, i] + 2.0 * kv[1, i] + 2.0 * kv[2, i] + kv[3, i])
+            ok = _step_rk4(sys_, t, dt, x, tau_in, lag, ws)
+        if not ok:
+            return STATUS_SINGULAR, k + 1
         status = _check_state(x, limit)
         if status != STATUS_OK:
             return status, k + 1
@@ -217,39 +295,21 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
 # Adaptive Dormand-Prince 5(4), FSAL, with Hairer's 4th-order dense output (DOPRI5)
 # ----------------------------------------------------------------------------------------------
 
-# Butcher tableau: nodes c, coefficients a (row s holds a[s, :s]), the 5th-order weights are
-# the last row of a (first same as last)
-DOPRI5_C = np.array([0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0])
-DOPRI5_A = np.array([
-    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
-    [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
-    [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0],
-    [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0],
-    [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
-])
-# error weights: 5th-order minus embedded 4th-order solution
-DOPRI5_E = np.array([71.0 / 57600.0, 0.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0,
-                     -1.0 / 40.0])
-# dense output (Hairer, Nørsett and Wanner, DOPRI5 "contd5")
-DOPRI5_D = np.array([-12715105075.0 / 11282082432.0, 0.0, 87487479700.0 / 32700410799.0,
-                     -10690763975.0 / 1880347072.0, 701980252875.0 / 199316789632.0, -1453857185.0 / 822651844.0,
-                     69997945.0 / 29380423.0])
+# the tableau: DOPRI5_C, DOPRI5_A, DOPRI5_E, DOPRI5_D of .tableaus
 
 
 @kernel
-def _rhs(sys_, t, y, dy, ws):
-    """Closed-loop ẏ with the law evaluated at (t, y) (continuous time). Returns a status."""
+def _rhs(sys_, cfg, t, y, dy, ws):
+    """Closed-loop ẏ with the law evaluated at (t, y) (continuous time), the torque loop's
+    2πf (τ_c − τ_a) included when y has its row. Returns a status."""
     n = y.shape[1]
     for i in range(n):
-        ws.x_law[IN.q, i] = y[0, i]
-        ws.x_law[IN.dq, i] = y[1, i]
-        dy[0, i] = y[1, i]
+        ws.x_law[IN.q, i] = y[ST.q, i]
+        ws.x_law[IN.dq, i] = y[ST.dq, i]
     status = _control(sys_, t, ws)
     if status != STATUS_OK:
         return status
-    if not _accel(sys_, t, y[0], y[1], ws.held[HD.tau], dy[1], ws):
+    if not _stage_slopes(sys_, t, y, ws.held[HD.tau], cfg.lag_rate, dy, ws):
         return STATUS_SINGULAR
     return STATUS_OK
 
@@ -258,12 +318,12 @@ def _rhs(sys_, t, y, dy, ws):
 def run_dopri5(sys_, cfg, x, ws, acc, out, K, stage, counters):
     """Adaptive DOPRI5 from t0 to t_final; samples (metrics, records) on the grid t0 + j·dt.
 
-    ``K`` is (7, 2, n) stage slopes, ``stage`` (4, 2, n) scratch states; ``counters`` receives
+    ``K`` is (7, rows of x, n) stage slopes, ``stage`` (4, rows of x, n) scratch states; ``counters`` receives
     [accepted steps, rejected steps, right-hand-side evaluations, samples].
     Returns (status, samples taken).
     """
-    n = x.shape[1]
-    m = 2 * n
+    rows, n = x.shape[0], x.shape[1]
+    m = rows * n
     t0, t_final, grid = cfg.t0, cfg.t_final, cfg.dt
     rtol, atol = cfg.rtol, cfg.atol
     keep = cfg.keep_every
@@ -275,7 +335,7 @@ def run_dopri5(sys_, cfg, x, ws, acc, out, K, stage, counters):
     y_new, ys, r5, yi = stage[0], stage[1], stage[2], stage[3]
     e = ws.tmp[0]
     t = t0
-    status = _rhs(sys_, t, x, K[0], ws)
+    status = _rhs(sys_, cfg, t, x, K[0], ws)
     if status != STATUS_OK:
         return status, 0
     counters[2] += 1
@@ -289,7 +349,7 @@ def run_dopri5(sys_, cfg, x, ws, acc, out, K, stage, counters):
     # initial step: a small fraction of the scale of the solution (Hairer's heuristic, simplified)
     d0 = 0.0
     d1 = 0.0
-    for a in range(2):
+    for a in range(rows):
         for i in range(n):
             sc = atol + rtol * abs(x[a, i])
             d0 += (x[a, i] / sc) ** 2
@@ -305,22 +365,22 @@ def run_dopri5(sys_, cfg, x, ws, acc, out, K, stage, counters):
         steps += 1
         h = min(h, t_final - t)
         for st in range(1, 7):
-            for a in range(2):
+            for a in range(rows):
                 for i in range(n):
                     acc_ = x[a, i]
                     for l in range(st):
                         acc_ += h * DOPRI5_A[st, l] * K[l, a, i]
                     ys[a, i] = acc_
             if st == 6:
-                for a in range(2):
+                for a in range(rows):
                     for i in range(n):
                         y_new[a, i] = ys[a, i]
-            status = _rhs(sys_, t + DOPRI5_C[st] * h, ys, K[st], ws)
+            status = _rhs(sys_, cfg, t + DOPRI5_C[st] * h, ys, K[st], ws)
             if status != STATUS_OK:
                 return status, j
             counters[2] += 1
         err = 0.0
-        for a in range(2):
+        for a in range(rows):
             for i in range(n):
                 ei = 0.0
                 for l in range(7):
@@ -334,7 +394,7 @@ def run_dopri5(sys_, cfg, x, ws, acc, out, K, stage, counters):
             counters[0] += 1
             t_new = t + h
             # dense-output coefficients for the step [t, t_new]
-            for a in range(2):
+            for a in range(rows):
                 for i in range(n):
                     acc_ = 0.0
                     for l in range(7):
@@ -346,7 +406,7 @@ def run_dopri5(sys_, cfg, x, ws, acc, out, K, stage, counters):
                     break
                 th = (tj - t) / h
                 th1 = 1.0 - th
-                for a in range(2):
+                for a in range(rows):
                     for i in range(n):
                         ydiff = y_new[a, i] - x[a, i]
                         bspl = h * K[0, a, i] - ydiff
@@ -365,7 +425,7 @@ def run_dopri5(sys_, cfg, x, ws, acc, out, K, stage, counters):
                 if j % keep == 0:
                     _record(out, j // keep, tj, yi[0], yi[1], ws)
                 j += 1
-            for a in range(2):
+            for a in range(rows):
                 for i in range(n):
                     x[a, i] = y_new[a, i]
                     K[0, a, i] = K[6, a, i]  # first same as last

@@ -16,9 +16,15 @@ from .._jit import jit
 from ..plugins import LAW_INPUT, LAW_OUTPUT, LAW_SCRATCH_VECTORS
 from ..signals import SignalData
 
-#: what the loop holds between control instants: the applied (saturated) torque and the
-#: sensor's memory (last measured position, filtered velocity)
-HELD = Rows("tau", "q_prev", "dq_filtered")
+#: what the loop holds between control instants: the law's saturated torque τ_c (what the
+#: metrics see), the actuator's input after delay and noise (what the plant, or the torque
+#: loop, receives) and the sensor's memory (last measured position, filtered velocity)
+HELD = Rows("tau", "tau_in", "q_prev", "dq_filtered")
+#: rows of the integrated state x: q, q̇ and, with a torque loop (:class:`~.actuator.Actuator`
+#: ``bandwidth_hz``), its output τ_a; x has 2 rows without one
+STATE = Rows("q", "dq", "tau_a")
+#: most stages of a tableau (DOPRI5)
+MAX_STAGES = 7
 #: blocks of n columns of a recorded sample, after its time column
 RECORD = Layout("q", "dq", "q_d", "dq_d", "s", "tau", "part0", "part1", "part2")
 
@@ -37,6 +43,7 @@ class System(NamedTuple):
     reference: SignalData
     disturbance: SignalData
     tau_max: np.ndarray  # float64[n], inf where unlimited
+    noise_key: np.uint64  # the run's noise stream (fxsmc.simulation._noise.stream_key)
 
 
 class Config(NamedTuple):
@@ -56,6 +63,12 @@ class Config(NamedTuple):
     atol: float
     t_final: float
     max_steps: int
+    delay: int  # actuator delay in control periods
+    lag_rate: float  # 2πf of the torque loop, 0: none (x has 2 rows)
+    torque_noise: float  # σ of the additive torque noise (N m), 0: none
+    noise_q: float  # σ of the position noise (rad), 0: none
+    noise_dq: float  # σ of the measured-velocity noise (rad/s), 0: none
+    seed: int  # seed of every run's noise stream
 
 
 class Workspace(NamedTuple):
@@ -72,19 +85,22 @@ class Workspace(NamedTuple):
     M: np.ndarray  # (n, n) plant scratch
     L: np.ndarray  # (n, n) Cholesky factor scratch
     v: np.ndarray  # (6, n) scratch of the acceleration
-    kq: np.ndarray  # (7, n) stage slopes of q
-    kv: np.ndarray  # (7, n) stage slopes of q̇
-    tmp: np.ndarray  # (8, n) stage states and errors
+    K: np.ndarray  # (MAX_STAGES, STATE rows, n) stage slopes of the fixed-step integrators
+    stage: np.ndarray  # (STATE rows, n) a stage's state
+    tmp: np.ndarray  # (8, n) errors
+    delay_line: np.ndarray  # (delay + 1, n) the saturated torques in flight, a ring indexed by instant
 
 
 _IN_ROWS, _OUT_ROWS, _HELD_ROWS, _W_VECTORS = LAW_INPUT.size, LAW_OUTPUT.size, HELD.size, LAW_SCRATCH_VECTORS
+_STATE_ROWS = STATE.size
 
 
 @jit
-def new_workspace(n, model_work, plant_work):
+def new_workspace(n, model_work, plant_work, delay):
     """Every buffer of one run (compiled, so the batch engine allocates one per run in parallel)."""
     return Workspace(
         np.zeros((_IN_ROWS, n)), np.zeros((n, n)), np.zeros((_OUT_ROWS, n)), np.zeros((_W_VECTORS + 2 * n, n)),
         np.zeros((_HELD_ROWS, n)), np.zeros(max(model_work, 1)), np.zeros(max(plant_work, 1)),
-        np.zeros((n, n)), np.zeros((n, n)), np.zeros((6, n)), np.zeros((7, n)), np.zeros((7, n)), np.zeros((8, n)),
+        np.zeros((n, n)), np.zeros((n, n)), np.zeros((6, n)), np.zeros((MAX_STAGES, _STATE_ROWS, n)),
+        np.zeros((_STATE_ROWS, n)), np.zeros((8, n)), np.zeros((delay + 1, n)),
     )

@@ -1,8 +1,8 @@
 """``simulate_batch``: many closed loops of one plant, law and reference, in parallel compiled code.
 
-Each run has its own initial state, and optionally its own true-plant parameters and
-disturbance amplitude; they share everything else (the law's gains, the reference, the step,
-the loop). Runs are independent, each with its own buffers, so the results are bitwise the same
+Each run has its own initial state, its own noise stream (drawn from the sensor's seed and the
+run's index), and optionally its own true-plant parameters and disturbance amplitude; they share
+everything else (the law's gains, the reference, the step, the actuator, the loop). Runs are independent, each with its own buffers, so the results are bitwise the same
 whatever the thread count (``tests/test_batch.py``). Per-run metrics come back as arrays; the
 full trajectories only for the runs named in ``keep``.
 """
@@ -28,7 +28,9 @@ from ..plants import Plant
 from ..plants._dispatch import PlantData
 from ..signals import Signal, SignalData
 from . import _lanes, _loop
+from ._noise import stream_key
 from ._system import System, new_workspace, record_width
+from .actuator import Actuator
 from .simulate import _STATUS, prepare_run, result_from_record
 
 
@@ -73,20 +75,23 @@ class BatchResult:
 
 
 @jit(inline="always")  # with reference counting: it returns views into the batch's arrays
-def _system_of_run(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, r):
-    """Run r's closed loop: its own plant parameters, law state and disturbance, the rest shared."""
+def _system_of_run(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, r, seed, run):
+    """Run r's closed loop: its own plant parameters, law state, disturbance and noise stream (that
+    of the batch's run index ``run``), the rest shared."""
     return System(PlantData(plant.kind, plant_pars[r], plant.terms), model, LawData(law.par, law.gains, states[r], law.fn),
-                  reference, SignalData(dist_kind, dist_pars[r]), tau_max)
+                  reference, SignalData(dist_kind, dist_pars[r]), tau_max, stream_key(seed, run))
 
 
 @jit(parallel=True, nogil=True)
 def _run_fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept,
-                     kept, x0, accs, records, codes, done, model_work, plant_work):
+                     kept, x0, accs, records, codes, done, first, model_work, plant_work):
+    """Runs first + r of the batch, r < runs of this chunk."""
     runs, n = x0.shape[0], x0.shape[2]
     n_samples = int(math.floor((cfg.t_final - cfg.t0) / cfg.dt + 1e-9)) + 1
     for r in prange(runs):
-        system = _system_of_run(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, r)
-        ws = new_workspace(n, model_work, plant_work)
+        system = _system_of_run(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, r,
+                                cfg.seed, first + r)
+        ws = new_workspace(n, model_work, plant_work, cfg.delay)
         x = x0[r].copy()
         if kept[r] >= 0:
             codes[r], done[r] = _loop.run_fixed(system, cfg_kept, 0, n_samples, n_samples - 1, x, ws, accs[r],
@@ -98,15 +103,16 @@ def _run_fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind
 
 @jit(parallel=True, nogil=True)
 def _run_dopri5_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept,
-                      kept, x0, accs, records, codes, done, counters, model_work, plant_work):
+                      kept, x0, accs, records, codes, done, first, counters, model_work, plant_work):
     """Adaptive DOPRI5 per run: each run has its own step control (``counters`` (runs, 4))."""
-    runs, n = x0.shape[0], x0.shape[2]
+    runs, rows, n = x0.shape[0], x0.shape[1], x0.shape[2]
     for r in prange(runs):
-        system = _system_of_run(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, r)
-        ws = new_workspace(n, model_work, plant_work)
+        system = _system_of_run(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, r,
+                                cfg.seed, first + r)
+        ws = new_workspace(n, model_work, plant_work, cfg.delay)
         x = x0[r].copy()
-        K = np.zeros((7, 2, n))
-        stage = np.zeros((4, 2, n))
+        K = np.zeros((7, rows, n))
+        stage = np.zeros((4, rows, n))
         if kept[r] >= 0:
             codes[r], done[r] = _loop.run_dopri5(system, cfg_kept, x, ws, accs[r], records[kept[r]], K, stage,
                                                  counters[r])
@@ -129,7 +135,9 @@ def _lanes_do_not_apply(plant, controller, prep, disturbance_scale, keep) -> str
         (arms, "the plant and the law's model are not the two-link arm of eq. (68)"),
         (law, "the law is not FCFSMC or Fixed TSMC"),
         (cfg.integrator in (INTEGRATOR_RK4, INTEGRATOR_EULER), "the integrator is not fixed-step"),
-        (cfg.quantum == 0.0 and cfg.velocity == VELOCITY_TRUE, "the sensor is not exact"),
+        (cfg.quantum == 0.0 and cfg.velocity == VELOCITY_TRUE and cfg.noise_q == 0.0 and cfg.noise_dq == 0.0,
+         "the sensor is not exact"),
+        (prep.actuator.is_ideal, "an actuator block (delay, bandwidth, torque noise) is on"),
         (disturbance_scale is None, "a per-run disturbance_scale is given"),
         (not keep, "trajectories are kept"),
     )
@@ -164,6 +172,7 @@ def simulate_batch(
     rtol: float | None = None,
     atol: float | None = None,
     max_steps: int | None = None,
+    actuator: Actuator | None = None,
 ) -> BatchResult:
     """Run one closed loop from many initial states (and plant variations) in parallel.
 
@@ -180,10 +189,13 @@ def simulate_batch(
     progress : called with the completed fraction.
     fast : use the structure-of-arrays path of :mod:`._lanes` (8 runs per SIMD lane group;
         same results up to libm rounding, tested) when it applies: the two-link arm under FCFSMC
-        or Fixed TSMC, fixed step, exact sensor, no disturbance scale, no kept trajectories.
+        or Fixed TSMC, fixed step, exact sensor, ideal actuator, no disturbance scale, no kept
+        trajectories; otherwise the generic path runs.
         None (default): whenever it applies; False: never; True: required (an error if not).
     t_final, dt, integrator, control_period, torque_limit, sensor, settling_threshold,
-    divergence_limit, t0, rtol, atol, max_steps : as for :func:`~fxsmc.simulate`. With
+    divergence_limit, t0, rtol, atol, max_steps, actuator : as for :func:`~fxsmc.simulate`; run r
+        draws its sensor and actuator noise from its own stream (the seed and r), so a batch is
+        reproducible whatever the thread count and chunking. With
         ``integrator="dopri5"`` every run has its own adaptive step control, and the trajectory
         steps counted in ``info`` are the accepted steps.
     """
@@ -197,7 +209,8 @@ def simulate_batch(
     prep = prepare_run(plant, controller, reference, disturbance, q0=q0s[0], dq0=dq0s[0], keep_every=keep_every,
                        t_final=t_final, dt=dt, integrator=integrator, control_period=control_period,
                        torque_limit=torque_limit, sensor=sensor, settling_threshold=settling_threshold,
-                       divergence_limit=divergence_limit, t0=t0, rtol=rtol, atol=atol, max_steps=max_steps)
+                       divergence_limit=divergence_limit, t0=t0, rtol=rtol, atol=atol, max_steps=max_steps,
+                       actuator=actuator)
     adaptive = prep.cfg.integrator == INTEGRATOR_DOPRI5
     n = plant.n
     for name, arr in (("q0s", q0s), ("dq0s", dq0s)):
@@ -230,7 +243,8 @@ def simulate_batch(
     records = np.zeros((max(len(keep), 1), prep.n_samples // keep_every + 1, width))
     states0 = controller.compiled().state
     states = np.repeat(states0[None, :], runs, axis=0)
-    x0 = np.ascontiguousarray(np.stack([q0s, dq0s], axis=1))
+    x0 = np.zeros((runs, prep.x0.shape[0], n))  # rows of prep.x0: q, q̇ (and τ_a(0) = 0)
+    x0[:, 0], x0[:, 1] = q0s, dq0s
     accs = np.repeat(new_accumulator(n)[None, :], runs, axis=0)
     codes = np.zeros(runs, dtype=np.int64)
     done = np.zeros(runs, dtype=np.int64)
@@ -257,7 +271,7 @@ def simulate_batch(
             b = min(a + chunk, runs)
             args = (system.plant, system.model, system.law, states[a:b], plant_pars[a:b], system.reference,
                     system.disturbance.kind, dist_pars[a:b], system.tau_max, cfg, prep.cfg, kept[a:b], x0[a:b],
-                    accs[a:b], records, codes[a:b], done[a:b])
+                    accs[a:b], records, codes[a:b], done[a:b], a)
             if lanes:
                 _lanes.run_lanes(arm[a:b], nom, lp, G, system.reference.kind, system.reference.par,
                                  system.disturbance.kind, system.disturbance.par, system.tau_max, prep.cfg, x0[a:b],

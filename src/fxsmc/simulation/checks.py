@@ -19,6 +19,7 @@ import numpy as np
 
 from .._validation import ParameterError
 from ._system import record_width
+from .actuator import Actuator
 from .sensors import Sensor
 
 #: integrator names; the loop's codes for them live in ``simulate.INTEGRATORS``
@@ -58,6 +59,7 @@ class RunArguments(NamedTuple):
     max_steps: int
     divergence_limit: float
     n_samples: int
+    actuator: Actuator
 
 
 def check_run(
@@ -78,6 +80,7 @@ def check_run(
     atol=None,
     max_steps=None,
     divergence_limit=1e6,
+    actuator: Actuator | None = None,
     continuous_law: bool = True,
     law_name: str = "the law",
     name: Names = python_names,
@@ -119,6 +122,7 @@ def check_run(
 
     tau_max = _torque_limit(name("torque_limit"), torque_limit, n)
     sensor = _sensor(name("sensor"), sensor, adaptive, law_name)
+    actuator = _actuator(name("actuator"), actuator, adaptive, dt, law_name)
     settling_threshold = positive(name("settling_threshold"), settling_threshold)
     keep_every = integer(name("keep_every"), keep_every, 1)
 
@@ -137,7 +141,7 @@ def check_run(
 
     n_samples = _samples(horizon, dt, keep_every, n, name)
     return RunArguments(q0, dq0, t0, t_final, dt, integrator, period, ctrl_every, tau_max, sensor,
-                        settling_threshold, keep_every, rtol, atol, max_steps, divergence_limit, n_samples)
+                        settling_threshold, keep_every, rtol, atol, max_steps, divergence_limit, n_samples, actuator)
 
 
 def check_signal(what: str, signal, n: int, t0: float, t_final: float) -> None:
@@ -203,6 +207,26 @@ def _sensor(key: str, sensor, adaptive: bool, law_name: str) -> Sensor:
         raise ParameterError(f"{key} is not used by integrator 'dopri5', which runs {law_name} in continuous time "
                              "on the exact state: remove it, or use 'rk4'/'euler'")
     return sensor
+
+
+#: the torque loop must be resolved by the step: 2πf·dt at most this (RK4's stability interval on
+#: the real axis is 2.78, explicit Euler's 2; at 0.5 RK4 follows exp(-2πf t) to 3e-4 a step)
+MAX_LAG_STEP = 0.5
+
+
+def _actuator(key: str, actuator, adaptive: bool, dt: float, law_name: str) -> Actuator:
+    if actuator is None:
+        return Actuator()
+    if not isinstance(actuator, Actuator):
+        raise ParameterError(f"{key} must be a fxsmc.Actuator or None, got {type(actuator).__name__}")
+    if adaptive and (actuator.delay or actuator.torque_noise):
+        raise ParameterError(f"{key} delay and torque_noise act per control period and are not used by integrator "
+                             f"'dopri5', which runs {law_name} in continuous time: remove them, or use 'rk4'/'euler'")
+    if actuator.lag_rate * dt > MAX_LAG_STEP:
+        raise ParameterError(f"{key} bandwidth_hz = {actuator.bandwidth_hz:g} Hz needs a step that resolves the torque "
+                             f"loop dτa/dt = 2πf (τc − τa): 2πf·dt <= {MAX_LAG_STEP}, i.e. dt <= "
+                             f"{MAX_LAG_STEP / actuator.lag_rate:.3g} s, got dt = {dt:g} s")
+    return actuator
 
 
 # ---------------------------------------------------------------------------------------------

@@ -20,7 +20,9 @@ from .._kinds import (INTEGRATOR_DOPRI5, INTEGRATOR_EULER, INTEGRATOR_RK4, STATU
                       STATUS_MAX_STEPS, STATUS_NONFINITE, STATUS_OK, STATUS_REFERENCE_NONFINITE, STATUS_SINGULAR,
                       STATUS_TORQUE_NONFINITE, VELOCITY_DIFFERENCE, VELOCITY_TRUE)
 from . import _loop
-from ._system import RECORD, Config, System, new_workspace, record_width
+from ._noise import stream_key
+from ._system import RECORD, STATE, Config, System, new_workspace, record_width
+from .actuator import Actuator
 from .checks import check_run, check_signal
 from .result import SimulationDiverged, SimulationResult
 from .sensors import Sensor
@@ -43,10 +45,11 @@ class PreparedRun(NamedTuple):
 
     system: System
     cfg: Config
-    x0: np.ndarray  # (2, n)
+    x0: np.ndarray  # (2, n), or (3, n) with a torque loop (rows of _system.STATE)
     n_samples: int
     disturbance: Signal
     info: dict
+    actuator: Actuator
 
 
 def prepare_run(
@@ -70,6 +73,7 @@ def prepare_run(
     max_steps: int | None = None,
     divergence_limit: float = 1e6,
     t0: float = 0.0,
+    actuator: Actuator | None = None,
 ) -> PreparedRun:
     """Validate a run's arguments (the parameters of :func:`simulate`) and pack them."""
     n = plant.n
@@ -78,7 +82,7 @@ def prepare_run(
     run = check_run(n, q0=q0, dq0=dq0, t0=t0, t_final=t_final, dt=dt, integrator=integrator,
                     control_period=control_period, torque_limit=torque_limit, sensor=sensor,
                     settling_threshold=settling_threshold, keep_every=keep_every, rtol=rtol, atol=atol,
-                    max_steps=max_steps, divergence_limit=divergence_limit,
+                    max_steps=max_steps, divergence_limit=divergence_limit, actuator=actuator,
                     continuous_law=controller.is_continuous, law_name=controller.name)
     if controller.model.n != n:
         raise ParameterError(f"controller model has {controller.model.n} joints but the plant has {n}")
@@ -91,21 +95,29 @@ def prepare_run(
     q0, dq0, t0, t_final, dt, integrator = run.q0, run.dq0, run.t0, run.t_final, run.dt, run.integrator
     period, ctrl_every, tau_max, sensor = run.control_period, run.ctrl_every, run.tau_max, run.sensor
     settling_threshold, keep_every, divergence_limit = run.settling_threshold, run.keep_every, run.divergence_limit
-    rtol, atol, max_steps = run.rtol, run.atol, run.max_steps
+    rtol, atol, max_steps, actuator = run.rtol, run.atol, run.max_steps, run.actuator
 
     system = System(plant.compiled(), controller.model.compiled(), controller.compiled(), reference.compiled(),
-                    disturbance.compiled(), np.ascontiguousarray(tau_max, dtype=float))
+                    disturbance.compiled(), np.ascontiguousarray(tau_max, dtype=float), np.uint64(stream_key(sensor.seed, 0)))
     cfg = Config(
         t0=float(t0), dt=float(dt), ctrl_every=int(ctrl_every), quantum=float(sensor.quantum),
         velocity=VELOCITY_DIFFERENCE if sensor.velocity == "difference" else VELOCITY_TRUE,
         velocity_alpha=float(sensor.filter_alpha(period)), threshold=float(settling_threshold),
         divergence_limit=float(divergence_limit), keep_every=int(keep_every), integrator=INTEGRATORS[integrator],
         rtol=float(rtol), atol=float(atol), t_final=float(t_final), max_steps=int(max_steps),
+        delay=int(actuator.delay), lag_rate=float(actuator.lag_rate), torque_noise=float(actuator.torque_noise),
+        noise_q=float(sensor.noise_q), noise_dq=float(sensor.noise_dq), seed=int(sensor.seed),
     )
     n_samples = int(math.floor((t_final - t0) / dt + 1e-9)) + 1
     info = dict(integrator=integrator, dt=dt, control_period=period, t0=t0, t_final=t_final, n=n,
                 controller=controller.name, keep_every=keep_every)
-    return PreparedRun(system, cfg, np.ascontiguousarray(np.stack([q0, dq0])), n_samples, disturbance, info)
+    if not actuator.is_ideal:
+        info.update(actuator_delay=actuator.delay, actuator_bandwidth_hz=actuator.bandwidth_hz,
+                    actuator_torque_noise=actuator.torque_noise)
+    rows = STATE.size if actuator.lag_rate > 0.0 else 2  # τ_a(0) = 0
+    x0 = np.zeros((rows, n))
+    x0[0], x0[1] = q0, dq0
+    return PreparedRun(system, cfg, x0, n_samples, disturbance, info, actuator)
 
 
 def simulate(
@@ -129,6 +141,7 @@ def simulate(
     max_steps: int | None = None,
     divergence_limit: float = 1e6,
     t0: float = 0.0,
+    actuator: Actuator | None = None,
     progress: Callable[[float], None] | None = None,
     raise_on_divergence: bool = True,
 ) -> SimulationResult:
@@ -154,8 +167,8 @@ def simulate(
         horizon (default ``dt``, as in the paper's Simulink runs); not for ``"dopri5"``.
     torque_limit : symmetric saturation |τ_i| <= limit_i, > 0 (scalar or per joint; inf or
         None: no limit).
-    sensor : encoder quantisation and velocity differencing (None: the exact state); not for
-        ``"dopri5"``.
+    sensor : encoder quantisation, velocity differencing and sensor noise (None: the exact
+        state); not for ``"dopri5"``.
     settling_threshold : |e_i| below which an error counts as settled (Table 3: 1e-4), > 0.
     keep_every : keep every k-th sample in the result (the metrics always use every sample);
         the stored samples may take at most ``checks.MAX_TRAJECTORY_BYTES`` (2 GiB).
@@ -165,6 +178,9 @@ def simulate(
         an error with the fixed-step integrators.
     divergence_limit : the run stops as diverged when some |q_i| or |q̇_i| exceeds it, > 0.
     t0 : start time in seconds (default 0).
+    actuator : delay, torque-loop bandwidth and torque noise between the saturated command and
+        the joint (:class:`~fxsmc.Actuator`; None: the ideal actuator). With ``"dopri5"`` only
+        the bandwidth.
     progress : called with the completed fraction in [0, 1] while running.
     raise_on_divergence : raise :class:`SimulationDiverged` (carrying the partial result)
         instead of returning it with ``status="diverged"``.
@@ -172,17 +188,18 @@ def simulate(
     run = prepare_run(plant, controller, reference, disturbance, q0=q0, dq0=dq0, t_final=t_final, dt=dt,
                       integrator=integrator, control_period=control_period, torque_limit=torque_limit, sensor=sensor,
                       settling_threshold=settling_threshold, keep_every=keep_every, rtol=rtol, atol=atol,
-                      max_steps=max_steps, divergence_limit=divergence_limit, t0=t0)
+                      max_steps=max_steps, divergence_limit=divergence_limit, t0=t0, actuator=actuator)
     system, cfg, x, n_samples = run.system, run.cfg, run.x0.copy(), run.n_samples
     n = plant.n
-    ws = new_workspace(n, controller.model.workspace_size(), plant.workspace_size())
+    ws = new_workspace(n, controller.model.workspace_size(), plant.workspace_size(), cfg.delay)
     acc = new_accumulator(n)
     out = np.zeros((n_samples // keep_every + 1, record_width(n)))
     info = dict(run.info)
     start = time.perf_counter()
     if integrator == "dopri5":
         counters = np.zeros(4, dtype=np.int64)
-        code, done = _loop.run_dopri5(system, cfg, x, ws, acc, out, np.zeros((7, 2, n)), np.zeros((4, 2, n)), counters)
+        code, done = _loop.run_dopri5(system, cfg, x, ws, acc, out, np.zeros((7, x.shape[0], n)),
+                                         np.zeros((4, x.shape[0], n)), counters)
         if progress:
             progress(1.0)
         info.update(accepted_steps=int(counters[0]), rejected_steps=int(counters[1]), rhs_evaluations=int(counters[2]),
