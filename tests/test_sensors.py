@@ -17,19 +17,21 @@ def measure_config(sensor: Sensor, period: float) -> Config:
     return Config(t0=0.0, dt=period, ctrl_every=1, quantum=sensor.quantum,
                   velocity=VELOCITY_DIFFERENCE if sensor.velocity == "difference" else VELOCITY_TRUE,
                   velocity_alpha=sensor.filter_alpha(period), threshold=1e-4, divergence_limit=1e6, keep_every=1,
-                  integrator=INTEGRATOR_RK4, rtol=1e-8, atol=1e-10, t_final=1.0, max_steps=1)
+                  integrator=INTEGRATOR_RK4, rtol=1e-8, atol=1e-10, t_final=1.0, max_steps=1, delay=0, lag_rate=0.0,
+                  torque_noise=0.0, noise_q=float(sensor.noise_q), noise_dq=float(sensor.noise_dq), seed=sensor.seed)
 
 
 def measure(cfg, k, q, dq, ws):
     """The loop's sensor step; returns the measured (q, q̇) it hands the law."""
-    _loop._measure(cfg, k, np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(dq, dtype=float), ws)
+    _loop._measure(cfg, np.uint64(0), k, k, np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(dq, dtype=float),
+                   ws)
     return ws.x_law[IN.q], ws.x_law[IN.dq]
 
 
 def test_quantised_positions_lie_on_the_encoder_grid(rng):
     sensor = Sensor(encoder_bits=17)
     cfg = measure_config(sensor, 5e-3)
-    ws = new_workspace(2, 1, 1)
+    ws = new_workspace(2, 1, 1, 0)
     quantum = 2 * math.pi / 2**17
     for q in rng.uniform(-3, 3, (200, 2)):
         qm, dqm = measure(cfg, 0, q, np.zeros(2), ws)
@@ -42,7 +44,7 @@ def test_differenced_velocity_of_a_known_motion(rng):
     period, bits = 5e-3, 17
     quantum = 2 * math.pi / 2**bits
     cfg = measure_config(Sensor(encoder_bits=bits, velocity="difference"), period)
-    ws = new_workspace(2, 1, 1)
+    ws = new_workspace(2, 1, 1, 0)
     v = np.array([0.3, -1.1])
     for k in range(100):
         q = 0.2 + v * k * period
@@ -55,7 +57,7 @@ def test_differenced_velocity_of_a_known_motion(rng):
 def test_filtered_velocity_converges_to_a_constant_rate():
     period = 1e-3
     cfg = measure_config(Sensor(velocity="difference", velocity_cutoff_hz=20.0), period)
-    ws = new_workspace(1, 1, 1)
+    ws = new_workspace(1, 1, 1, 0)
     for k in range(400):
         qm, dqm = measure(cfg, k, [0.5 * k * period], [0.0], ws)
     assert dqm[0] == pytest.approx(0.5, rel=1e-6)

@@ -292,7 +292,7 @@ class Scenario:
 
 
 #: the [simulation] keys the MuJoCo engine takes (it integrates with RK4 at dt, no sensor model)
-MUJOCO_KEYS = ("q0", "dq0", "t_final", "dt", "control_period", "torque_limit", "settling_threshold")
+MUJOCO_KEYS = ("q0", "dq0", "t_final", "dt", "control_period", "torque_limit", "settling_threshold", "integrator")
 
 
 def load(path: str | Path) -> Scenario:
@@ -366,6 +366,9 @@ def _check_mujoco(plant, sim: dict, sensor) -> None:
     if plant.kind != PLANT_ROBOT:
         raise ScenarioError("[simulation] engine 'mujoco' needs [plant] model = 'robot' (MuJoCo reads the URDF)")
     ignored = sorted(set(sim) - set(MUJOCO_KEYS))
+    if sim.get("integrator", "rk4") != "rk4":
+        raise ScenarioError(f"[simulation] integrator must be 'rk4' with engine 'mujoco' (MuJoCo integrates with RK4 "
+                            f"at dt), got {sim['integrator']!r}")
     if ignored or sensor is not None:
         raise ScenarioError(f"[simulation] engine 'mujoco' integrates with RK4 at dt and has no sensor model; remove "
                             f"{', '.join([*ignored, *(['[sensor]'] if sensor is not None else [])])}")

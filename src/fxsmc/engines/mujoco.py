@@ -8,6 +8,12 @@ friction as ``dof_damping``, the smoothed Coulomb friction fc tanh(q̇/eps) (and
 as a passive force, every constraint off (contacts, joint limits, MuJoCo's own friction loss),
 gravity the RobotArm's. :func:`simulate_mujoco` lets MuJoCo integrate it (RK4 at step dt)
 while fxsmc's law runs each control period and is held in between (zero-order hold).
+
+The actuator blocks (:class:`~fxsmc.Actuator`) are the compiled loop's: the delay line and the
+torque noise (the same counter-based draws, :mod:`fxsmc.simulation._noise`) in the driver, and
+the torque loop of finite bandwidth as MuJoCo's own first-order actuator dynamics (one joint
+actuator per joint, ``dyntype = filter`` with time constant 1/(2πf), unit gain), whose state
+MuJoCo's RK4 integrates with q and q̇.
 """
 
 from __future__ import annotations
@@ -24,6 +30,8 @@ from ..metrics import metrics_from_samples
 from ..plants.robot import RobotArm
 from ..plants.robot_model import PRISMATIC, block_view
 from ..signals import signal_eval
+from ..simulation._noise import CHANNEL_TAU, draw, stream_key
+from ..simulation.actuator import Actuator
 from ..simulation.result import SimulationDiverged, SimulationResult
 
 PAYLOAD_BODY = "fxsmc_payload"
@@ -47,6 +55,7 @@ class MujocoPlant:
     model: object
     qpos: np.ndarray  # qpos address of RobotArm joint i
     dof: np.ndarray  # dof address of RobotArm joint i
+    actuators: np.ndarray | None = None  # ctrl address of joint i's torque loop (None: none)
 
     def state(self, data) -> tuple[np.ndarray, np.ndarray]:
         return data.qpos[self.qpos].copy(), data.qvel[self.dof].copy()
@@ -137,11 +146,21 @@ def urdf_for_mujoco(plant: RobotArm) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def mujoco_model(plant: RobotArm, dt: float = 1e-3) -> MujocoPlant:
-    """The MuJoCo model of the true plant ``plant``, integrator RK4 at timestep ``dt``."""
+def mujoco_model(plant: RobotArm, dt: float = 1e-3, bandwidth_hz: float | None = None) -> MujocoPlant:
+    """The MuJoCo model of the true plant ``plant``, integrator RK4 at timestep ``dt``; with
+    ``bandwidth_hz``, a first-order torque actuator dτa/dt = 2πf (u − τa) on every joint."""
     mujoco = _mujoco()
     try:
-        model = mujoco.MjModel.from_xml_string(urdf_for_mujoco(plant))
+        spec = mujoco.MjSpec.from_string(urdf_for_mujoco(plant))
+        if bandwidth_hz is not None:
+            for name in plant.joint_names:
+                act = spec.add_actuator()
+                act.name, act.target, act.trntype = f"fxsmc_torque_{name}", name, mujoco.mjtTrn.mjTRN_JOINT
+                act.dyntype = mujoco.mjtDyn.mjDYN_FILTER  # act_dot = (ctrl - act) / dynprm[0]
+                act.dynprm[0] = 1.0 / (2.0 * math.pi * float(bandwidth_hz))
+                act.gaintype, act.biastype = mujoco.mjtGain.mjGAIN_FIXED, mujoco.mjtBias.mjBIAS_NONE
+                act.gainprm[0] = 1.0  # force = act
+        model = spec.compile()
     except ValueError as exc:
         raise ParameterError(f"MuJoCo cannot read the URDF of {plant.name!r}: {exc}") from None
     ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) for name in plant.joint_names]
@@ -165,12 +184,17 @@ def mujoco_model(plant: RobotArm, dt: float = 1e-3) -> MujocoPlant:
     model.opt.timestep = dt
     model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
     model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT) | int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-    return MujocoPlant(model, qpos, dof)
+    actuators = None
+    if bandwidth_hz is not None:
+        actuators = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"fxsmc_torque_{name}")
+                              for name in plant.joint_names])
+    return MujocoPlant(model, qpos, dof, actuators)
 
 
 def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *, q0, dq0=None, t_final: float, dt: float,
                     control_period: float | None = None, torque_limit=None, settling_threshold: float = 1e-4,
-                    keep_every: int = 1, raise_on_divergence: bool = True) -> SimulationResult:
+                    keep_every: int = 1, raise_on_divergence: bool = True, integrator: str = "rk4",
+                    actuator: Actuator | None = None, seed: int = 0) -> SimulationResult:
     """Closed loop with MuJoCo integrating the true ``plant`` (RK4, step ``dt``).
 
     ``controller.realtime()`` gives the law; it is evaluated at t = k·``control_period`` on
@@ -179,9 +203,15 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
     each RK4 stage, as in fxsmc's compiled loop. Samples are taken at every step; metrics use
     all of them, the result keeps every ``keep_every``-th. A diverging run raises
     :class:`~fxsmc.simulation.result.SimulationDiverged` carrying the partial result, or with
-    ``raise_on_divergence=False`` returns it with ``status="diverged"``.
+    ``raise_on_divergence=False`` returns it with ``status="diverged"``. ``integrator`` may only
+    be "rk4", MuJoCo's integrator here. ``actuator`` (delay, bandwidth, torque noise) acts between
+    the saturated command and the joint as in the compiled loop; the torque noise draws from
+    the stream of ``seed`` (the compiled loop's run 0 of that seed).
     """
     mujoco = _mujoco()
+    if integrator != "rk4":
+        raise ParameterError(f"integrator must be 'rk4' with the MuJoCo engine (MuJoCo integrates with "
+                             f"RK4 at dt), got {integrator!r}")
     n = plant.n
     q0 = np.asarray(q0, dtype=float)
     dq0 = np.zeros(n) if dq0 is None else np.asarray(dq0, dtype=float)
@@ -193,6 +223,9 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
             raise ParameterError(f"{what} has {obj.n} channels but the plant has {n} joints")
     check_greater("dt", dt, 0.0, "simulation step")
     check_greater("t_final", t_final, 0.0, "simulation horizon")
+    from ..simulation.checks import check_actuator
+
+    actuator = check_actuator("actuator", actuator, False, float(dt), controller.name)
     period = dt if control_period is None else float(control_period)
     every = int(round(period / dt))
     if every < 1 or abs(every * dt - period) > 1e-9 * max(period, dt):
@@ -203,7 +236,7 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
     if np.any(tau_max <= 0):
         raise ParameterError(f"torque_limit must be > 0 on every joint, got {tau_max.tolist()}")
 
-    mj = mujoco_model(plant, dt)
+    mj = mujoco_model(plant, dt, actuator.bandwidth_hz)
     data = mujoco.MjData(mj.model)
     mj.set_state(data, q0, dq0)
     rt = controller.realtime()
@@ -227,6 +260,10 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
     rec = {k: np.empty((steps + 1, n)) for k in ("q", "dq", "q_d", "dq_d", "s", "tau", "p0", "p1", "p2")}
     tau = np.zeros(n)
     saturated = np.zeros(n)
+    delay, sigma, key = actuator.delay, actuator.torque_noise, np.uint64(stream_key(seed, 0))
+    line = np.zeros((delay + 1, n))  # the saturated torques in flight, a ring indexed by instant
+    tau_in = np.zeros(n)  # after the delay and the noise: the plant's torque, or the torque loop's input
+    instant = 0
     use_callback = bool(np.any(fc != 0.0)) or disturbance is not None
     if use_callback:
         mujoco.set_mjcb_passive(passive)
@@ -242,6 +279,11 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
                 saturated += np.abs(command) >= tau_max
                 tau = np.clip(command, -tau_max, tau_max)
                 s, parts = rt.s.copy(), rt.parts.copy()
+                line[instant % (delay + 1)] = tau
+                tau_in = line[(instant - delay) % (delay + 1)].copy() if instant >= delay else np.zeros(n)
+                if sigma > 0.0:
+                    tau_in += sigma * np.array([draw(key, instant, CHANNEL_TAU, i, n) for i in range(n)])
+                instant += 1
             for key, v in (("q", q), ("dq", dq), ("q_d", q_d), ("dq_d", dq_d), ("s", s), ("tau", tau),
                            ("p0", parts[0]), ("p1", parts[1]), ("p2", parts[2])):
                 rec[key][k] = v
@@ -254,7 +296,10 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
                 break
             if k == steps:
                 break
-            data.qfrc_applied[mj.dof] = tau
+            if mj.actuators is None:
+                data.qfrc_applied[mj.dof] = tau_in
+            else:
+                data.ctrl[mj.actuators] = tau_in
             data.time = t[k]
             mujoco.mj_step(mj.model, data)
     finally:
@@ -268,7 +313,10 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
         t=t[keep], q=rec["q"][keep], dq=rec["dq"][keep], q_d=rec["q_d"][keep], dq_d=rec["dq_d"][keep], s=rec["s"][keep],
         tau=rec["tau"][keep], tau_parts=np.stack([rec["p0"][keep], rec["p1"][keep], rec["p2"][keep]]), metrics=metrics,
         status=status, message=message,
-        info=dict(engine="mujoco", integrator="rk4", dt=dt, control_period=period, t_final=t_final, n=n, keep_every=keep_every),
+        info=dict(engine="mujoco", integrator="rk4", dt=dt, control_period=period, t_final=t_final, n=n, keep_every=keep_every,
+                  **({} if actuator.is_ideal else dict(actuator_delay=actuator.delay,
+                                                       actuator_bandwidth_hz=actuator.bandwidth_hz,
+                                                       actuator_torque_noise=actuator.torque_noise))),
     )
     if status != "ok" and raise_on_divergence:
         raise SimulationDiverged(message, result)

@@ -16,6 +16,8 @@ from __future__ import annotations
 import math
 
 from ..signals import QuinticSignal, SeriesSignal, ZeroSignal
+from ..simulation import tableaus
+from ..simulation._noise import CHANNEL_DQ, CHANNEL_Q, CHANNEL_TAU, CHANNELS, stream_key
 from ._target import ExportError, Target
 from .model_c import constants, forward_function
 from .robot_c import has_friction, is_robot, plant_model
@@ -95,17 +97,22 @@ def _measure(sensor, period: float, ctrl_every: int, dt: float, t: Target) -> st
     filter's pole is taken at the control period, the difference quotient over ctrl_every dt,
     as in the simulator."""
     difference_period = dt * ctrl_every
-    body = ["static void measure(long k, const double q[N], const double dq[N], double qm[N], double dqm[N],",
+    body = ["static void measure(long k, long j, const double q[N], const double dq[N], double qm[N], double dqm[N],",
             "                    double q_prev[N], double dq_filt[N])", "{", "    int i;"]
     quantum = 0.0 if sensor is None else sensor.quantum
     difference = sensor is not None and sensor.velocity == "difference"
+    noise_q = 0.0 if sensor is None else sensor.noise_q
+    noise_dq = 0.0 if sensor is None else sensor.noise_dq
     for i in ("(void)k;", "(void)q_prev;", "(void)dq_filt;") if not difference else ():
         body.append("    " + i)
+    if not (noise_q or noise_dq):
+        body.append("    (void)j;")
     body.append("    for (i = 0; i < N; ++i) {")
+    qi = f"(q[i] + {t.lit(noise_q)} * noise(j, {CHANNEL_Q}, i))" if noise_q else "q[i]"
     if quantum > 0.0:
-        body.append(f"        qm[i] = {t.lit(quantum)} * floor(q[i] / {t.lit(quantum)} + 0.5);  /* encoder grid */")
+        body.append(f"        qm[i] = {t.lit(quantum)} * floor({qi} / {t.lit(quantum)} + 0.5);  /* encoder grid */")
     else:
-        body.append("        qm[i] = q[i];")
+        body.append(f"        qm[i] = {qi};")
     if difference:
         alpha = sensor.filter_alpha(period)
         body += ["        if (k == 0)  /* no earlier reading: the true velocity */",
@@ -115,9 +122,78 @@ def _measure(sensor, period: float, ctrl_every: int, dt: float, t: Target) -> st
                  "        q_prev[i] = qm[i];",
                  "        dqm[i] = dq_filt[i];"]
     else:
-        body.append("        dqm[i] = dq[i];")
+        body.append(f"        dqm[i] = dq[i] + {t.lit(noise_dq)} * noise(j, {CHANNEL_DQ}, i);" if noise_dq else
+                    "        dqm[i] = dq[i];")
     body += ["    }", "}"]
     return "\n".join(body)
+
+
+def _noise(key: int) -> str:
+    """The simulator's counter-based Gaussian draws (fxsmc.simulation._noise), in C."""
+    return f"""static uint64_t mix(uint64_t z)
+{{
+    z = (z ^ (z >> 30)) * UINT64_C(0xBF58476D1CE4E5B9);
+    z = (z ^ (z >> 27)) * UINT64_C(0x94D049BB133111EB);
+    return z ^ (z >> 31);
+}}
+
+/* the standard normal draw of joint i on a channel at control instant j (Box-Muller) */
+static double noise(long j, int channel, int i)
+{{
+    const uint64_t golden = UINT64_C(0x9E3779B97F4A7C15), key = UINT64_C({key});
+    const uint64_t base = key + golden * (2u * (uint64_t)(((long long)j * {CHANNELS} + channel) * N + i));
+    const double u1 = (double)((mix(base + golden) >> 11) + 1u) * 0x1p-53;
+    const double u2 = (double)(mix(base + 2u * golden) >> 11) * 0x1p-53;
+    return sqrt(-2.0 * log(u1)) * cos(6.283185307179586 * u2);
+}}"""
+
+
+def _step(integrator: str, lag: float, t: Target) -> str:
+    """One step of the plant (and of the torque loop's state ta when ``lag`` = 2πf > 0) with the
+    actuator input held, generated from the simulator's tableau (fxsmc.simulation.tableaus)."""
+    ta_arg = ", double ta[N]" if lag else ""
+    head = [f"static int step(double t, double q[N], double dq[N]{ta_arg}, const double tau_in[N])", "{"]
+    slopes = ("static int slopes(double t, const double q[N], const double dq[N], const double ta[N], "
+              "const double tau_in[N],\n                  double kq[N], double kv[N], double kt[N])\n{\n    int i;\n"
+              "    for (i = 0; i < N; ++i) {\n        kq[i] = dq[i];\n"
+              f"        kt[i] = {t.lit(lag)} * (tau_in[i] - ta[i]);  /* dta/dt = 2 pi f (tau_in - ta) */\n    }}\n"
+              "    return accel(t, q, dq, ta, kv);\n}\n" if lag else
+              "static int slopes(double t, const double q[N], const double dq[N], const double tau_in[N], double kq[N],\n"
+              "                  double kv[N])\n{\n    int i;\n    for (i = 0; i < N; ++i)\n        kq[i] = dq[i];\n"
+              "    return accel(t, q, dq, tau_in, kv);\n}\n")
+    rows = (("q", "kq", "qs"), ("dq", "kv", "vs")) + ((("ta", "kt", "ts"),) if lag else ())
+
+    def call(time, states, s):
+        args = ", ".join(states) + ", tau_in, " + ", ".join(f"{k}[{s}]" for _, k, _ in rows)
+        return f"    if (!slopes({time}, {args}))\n        return 0;"
+
+    if integrator == "euler":
+        body = [f"    double {', '.join(f'{k}[1][N]' for _, k, _ in rows)};", "    int i;",
+                call("t", [x for x, _, _ in rows], 0), "    for (i = 0; i < N; ++i) {",
+                "        dq[i] += DT * kv[0][i];  /* semi-implicit: velocity first */", "        q[i] += DT * dq[i];"]
+        body += ["        ta[i] += DT * kt[0][i];"] if lag else []
+        body += ["    }", "    return 1;", "}"]
+        what = "one semi-implicit Euler step"
+    else:
+        C, A, B, den, S = tableaus.RK4_C, tableaus.RK4_A, tableaus.RK4_B, tableaus.RK4_B_DENOMINATOR, tableaus.RK4_STAGES
+        body = [f"    double {', '.join(f'{k}[{S}][N]' for _, k, _ in rows)}, {', '.join(f'{s}[N]' for _, _, s in rows)};",
+                "    int i;", call("t", [x for x, _, _ in rows], 0)]
+        for s in range(1, S):
+            body.append("    for (i = 0; i < N; ++i) {")
+            for x, k, st in rows:
+                terms = "".join(f" + {t.lit(A[s, m])} * DT * {k}[{m}][i]" for m in range(s) if A[s, m] != 0.0)
+                body.append(f"        {st}[i] = {x}[i]{terms};")
+            body.append("    }")
+            body.append(call(f"t + {t.lit(C[s])} * DT", [st for _, _, st in rows], s))
+        body.append("    for (i = 0; i < N; ++i) {")
+        for x, k, _ in rows:
+            terms = " + ".join(f"{t.lit(B[m])} * {k}[{m}][i]" for m in range(S))
+            body.append(f"        {x}[i] += DT / {t.lit(den)} * ({terms});")
+        body += ["    }", "    return 1;", "}"]
+        what = "one RK4 step (the tableau of fxsmc.simulation.tableaus)"
+    lag_note = " and the torque loop's state ta" if lag else ""
+    return (f"\n{slopes}\n/* {what} of dt for the plant{lag_note}, the actuator input held; 0 if M(q) became "
+            "singular */\n" + "\n".join(head + body) + "\n")
 
 
 def example_loop(t_law: Target, scenario, description: str, robot_code: str = "straight") -> str:
@@ -142,7 +218,13 @@ def example_loop(t_law: Target, scenario, description: str, robot_code: str = "s
         raise ExportError(f"[simulation] q0 and dq0 must have {n} entries, one per joint")
     note = ("semi-implicit Euler" if integrator == "euler" else
             "RK4" + (" (the scenario's adaptive dopri5 is replaced by RK4 at dt)" if integrator == "dopri5" else ""))
-    step = (_EULER if integrator == "euler" else _RK4)
+    actuator, sensor = getattr(scenario, "actuator", None), scenario.sensor
+    delay = 0 if actuator is None else actuator.delay
+    lag = 0.0 if actuator is None else actuator.lag_rate
+    torque_noise = 0.0 if actuator is None else actuator.torque_noise
+    noisy = bool(torque_noise or (sensor is not None and (sensor.noise_q or sensor.noise_dq)))
+    step = _step(integrator, lag, t)
+    hardware = _hardware_note(delay, actuator, torque_noise, sensor)
     has_dist = not isinstance(scenario.disturbance, ZeroSignal)
     accel_f = ("    double f[N];\n    int i;\n    disturbance(t, f);\n    for (i = 0; i < N; ++i)\n        f[i] += tau[i];\n"
                "    return plant_forward(q, dq, f, ddq);" if has_dist else "    (void)t;\n    return plant_forward(q, dq, tau, ddq);")
@@ -151,10 +233,11 @@ def example_loop(t_law: Target, scenario, description: str, robot_code: str = "s
    Generated by `fxsmc export-c`. Build and run:
        cc -std=c99 -O2 example_loop.c {P}_law.c -lm -o example_loop && ./example_loop
    {plant_what} is integrated by {note} at dt = {dt:g} s in double; the law
-   runs every {ctrl_every} step(s) (control period {period:g} s) and its torque is held in between.
+   runs every {ctrl_every} step(s) (control period {period:g} s) and its torque is held in between.{hardware}
    Prints the settling time of each joint (the first sample time after which |e_i| < {threshold:g}
    for good) and the final state. */
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 
 #include "{P}_law.h"
@@ -162,6 +245,7 @@ def example_loop(t_law: Target, scenario, description: str, robot_code: str = "s
 #define N {M}_N
 #define N_SAMPLES {n_samples}L
 #define CTRL_EVERY {ctrl_every}
+#define DELAY {delay}
 static const double DT = {t.lit(dt)};
 static const double THRESHOLD = {t.lit(threshold)};
 static const double LIMIT = {t.lit(limit)};
@@ -175,6 +259,8 @@ static const double LIMIT = {t.lit(limit)};
 
 /* the disturbance tau_d(t) */
 {_series("disturbance", scenario.disturbance, t, False) if has_dist else "/* none */"}
+
+{_noise(int(stream_key(sensor.seed if sensor is not None else 0, 0))) if noisy else "/* no noise */"}
 
 /* what the controller sees */
 {_measure(scenario.sensor, period, ctrl_every, dt, t)}
@@ -190,16 +276,17 @@ int main(void)
     double q[N] = {t.array(q0)}, dq[N] = {t.array(dq0)};
     double qd[N] = {{0}}, dqd[N] = {{0}}, ddqd[N] = {{0}}, tau[N] = {{0}};
     double qm[N], dqm[N], q_prev[N] = {{0}}, dq_filt[N] = {{0}}, settle[N] = {{0}};
+    double line[DELAY + 1][N] = {{{{0}}}}, tau_in[N] = {{0}}{", ta[N] = {0}" if lag else ""};  /* delay line; actuator input{"; torque loop" if lag else ""} */
     {M}_REAL rq[N], rdq[N], rqd[N], rdqd[N], rddqd[N], rtau[N];
     int settled[N] = {{0}}, to_control = 0, i;
-    long k;
+    long k, j = 0;
     const char *failure = 0;
     for (k = 0; k < N_SAMPLES; ++k) {{
         const double t = (double)k * DT;
         if (to_control == 0) {{
             int code;
             to_control = CTRL_EVERY;
-            measure(k, q, dq, qm, dqm, q_prev, dq_filt);
+            measure(k, j, q, dq, qm, dqm, q_prev, dq_filt);
             reference(t, qd, dqd, ddqd);
             for (i = 0; i < N; ++i) {{
                 rq[i] = ({M}_REAL)qm[i];
@@ -215,6 +302,12 @@ int main(void)
                 failure = "the law rejected its input";
                 break;
             }}
+            /* the actuator: the command of instant j - DELAY (0 before it arrives){" plus the torque noise" if torque_noise else ""} */
+            for (i = 0; i < N; ++i) {{
+                line[j % (DELAY + 1)][i] = tau[i];
+                tau_in[i] = j >= DELAY ? line[(j - DELAY) % (DELAY + 1)][i] : 0.0;{f"{chr(10)}                tau_in[i] += {t.lit(torque_noise)} * noise(j, {CHANNEL_TAU}, i);" if torque_noise else ""}
+            }}
+            j += 1;
         }}
         for (i = 0; i < N; ++i) {{
             const double e = q[i] - qd[i];
@@ -228,7 +321,7 @@ int main(void)
         to_control -= 1;
         if (k == N_SAMPLES - 1)
             break;
-        if (!step(t, q, dq, tau)) {{
+        if (!step(t, q, dq, {"ta, " if lag else ""}tau_in)) {{
             failure = "the mass matrix lost positive definiteness";
             break;
         }}
@@ -260,55 +353,15 @@ int main(void)
 """
 
 
-_RK4 = """
-/* one RK4 step of dt with tau held; 0 if M(q) became singular */
-static int step(double t, double q[N], double dq[N], const double tau[N])
-{
-    double kq[3][N], kv[4][N], qs[N], vs[N];
-    int i;
-    if (!accel(t, q, dq, tau, kv[0]))
-        return 0;
-    for (i = 0; i < N; ++i) {
-        kq[0][i] = dq[i];
-        qs[i] = q[i] + 0.5 * DT * kq[0][i];
-        vs[i] = dq[i] + 0.5 * DT * kv[0][i];
-    }
-    if (!accel(t + 0.5 * DT, qs, vs, tau, kv[1]))
-        return 0;
-    for (i = 0; i < N; ++i) {
-        kq[1][i] = vs[i];
-        qs[i] = q[i] + 0.5 * DT * kq[1][i];
-        vs[i] = dq[i] + 0.5 * DT * kv[1][i];
-    }
-    if (!accel(t + 0.5 * DT, qs, vs, tau, kv[2]))
-        return 0;
-    for (i = 0; i < N; ++i) {
-        kq[2][i] = vs[i];
-        qs[i] = q[i] + DT * kq[2][i];
-        vs[i] = dq[i] + DT * kv[2][i];
-    }
-    if (!accel(t + DT, qs, vs, tau, kv[3]))
-        return 0;
-    for (i = 0; i < N; ++i) {
-        q[i] += DT / 6.0 * (kq[0][i] + 2.0 * kq[1][i] + 2.0 * kq[2][i] + vs[i]);
-        dq[i] += DT / 6.0 * (kv[0][i] + 2.0 * kv[1][i] + 2.0 * kv[2][i] + kv[3][i]);
-    }
-    return 1;
-}
-"""
 
-_EULER = """
-/* one semi-implicit Euler step of dt with tau held: velocity first, then position */
-static int step(double t, double q[N], double dq[N], const double tau[N])
-{
-    double ddq[N];
-    int i;
-    if (!accel(t, q, dq, tau, ddq))
-        return 0;
-    for (i = 0; i < N; ++i) {
-        dq[i] += DT * ddq[i];
-        q[i] += DT * dq[i];
-    }
-    return 1;
-}
-"""
+def _hardware_note(delay: int, actuator, torque_noise: float, sensor) -> str:
+    parts = []
+    if delay:
+        parts.append(f"delayed by {delay} control period(s)")
+    if actuator is not None and actuator.bandwidth_hz is not None:
+        parts.append(f"through a {actuator.bandwidth_hz:g} Hz first-order torque loop")
+    if torque_noise:
+        parts.append(f"with {torque_noise:g} N m torque noise")
+    if sensor is not None and (sensor.noise_q or sensor.noise_dq):
+        parts.append(f"read with sensor noise (seed {sensor.seed})")
+    return ("\n   The torque reaches the joints " + ", ".join(parts) + ".") if parts else ""

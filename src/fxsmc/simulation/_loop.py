@@ -89,14 +89,14 @@ def _control(sys_, t, ws):
 
 
 @inline_kernel
-def _measure(sys_, cfg, k, j, q, dq, ws):
+def _measure(cfg, key, k, j, q, dq, ws):
     """Encoder (position noise, then quantisation) and velocity (measured with its noise, or by
     differencing the measured positions), into the rows q, q̇ of the law's input; k is the
-    sample, j the control instant."""
+    sample, j the control instant, ``key`` the run's noise stream."""
     n = q.shape[0]
     qm, dqm, held = ws.x_law[IN.q], ws.x_law[IN.dq], ws.held
     quantum = cfg.quantum
-    sigma_q, sigma_dq, key = cfg.noise_q, cfg.noise_dq, sys_.noise_key
+    sigma_q, sigma_dq = cfg.noise_q, cfg.noise_dq
     for i in range(n):
         qi = q[i] + sigma_q * draw(key, j, CHANNEL_Q, i, n) if sigma_q > 0.0 else q[i]
         qm[i] = quantum * math.floor(qi / quantum + 0.5) if quantum > 0.0 else qi
@@ -117,13 +117,13 @@ def _measure(sys_, cfg, k, j, q, dq, ws):
 
 
 @inline_kernel
-def _actuate(sys_, cfg, j, ws):
+def _actuate(cfg, key, j, ws):
     """The actuator's input at control instant j: the saturated command of instant j - delay
     (zero before the first arrives) plus the torque noise, into held[tau_in]."""
     n = ws.held.shape[1]
     held = ws.held
     d = cfg.delay
-    sigma, key = cfg.torque_noise, sys_.noise_key
+    sigma = cfg.torque_noise
     if d == 0:
         for i in range(n):
             held[HD.tau_in, i] = held[HD.tau, i]
@@ -260,11 +260,11 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
         t = t0 + k * dt
         if to_control == 0:
             to_control = ctrl_every
-            _measure(sys_, cfg, k, instant, q, dq, ws)
+            _measure(cfg, sys_.noise_key, k, instant, q, dq, ws)
             status = _control(sys_, t, ws)
             if status != STATUS_OK:
                 return status, k
-            _actuate(sys_, cfg, instant, ws)
+            _actuate(cfg, sys_.noise_key, instant, ws)
             instant += 1
             for i in range(n):
                 e[i] = q[i] - ws.x_law[IN.q_d, i]

@@ -122,7 +122,7 @@ def check_run(
 
     tau_max = _torque_limit(name("torque_limit"), torque_limit, n)
     sensor = _sensor(name("sensor"), sensor, adaptive, law_name)
-    actuator = _actuator(name("actuator"), actuator, adaptive, dt, law_name)
+    actuator = check_actuator(name("actuator"), actuator, adaptive, dt, law_name)
     settling_threshold = positive(name("settling_threshold"), settling_threshold)
     keep_every = integer(name("keep_every"), keep_every, 1)
 
@@ -214,7 +214,8 @@ def _sensor(key: str, sensor, adaptive: bool, law_name: str) -> Sensor:
 MAX_LAG_STEP = 0.5
 
 
-def _actuator(key: str, actuator, adaptive: bool, dt: float, law_name: str) -> Actuator:
+def check_actuator(key: str, actuator, adaptive: bool, dt: float, law_name: str) -> Actuator:
+    """The actuator of a run at step ``dt`` (None: the ideal one)."""
     if actuator is None:
         return Actuator()
     if not isinstance(actuator, Actuator):

@@ -1,0 +1,263 @@
+"""The hardware blocks between the law and the joint: transport delay, torque-loop bandwidth,
+torque and sensor noise (fxsmc.Actuator, fxsmc.Sensor noise_q / noise_dq / seed), in every path."""
+
+import math
+
+import numpy as np
+import pytest
+
+from fxsmc import FCFSMC, Actuator, ParameterError, Sensor, TwoLinkArm, paper_reference, simulate, simulate_batch
+from fxsmc.controllers.open_loop import OpenLoop
+from fxsmc.metrics import new_accumulator
+from fxsmc.plugins import IN
+from fxsmc.scenario import build
+from fxsmc.simulation import _loop
+from fxsmc.simulation._noise import CHANNEL_TAU, draw, gaussian, stream_key
+from fxsmc.simulation._system import HELD, new_workspace, record_width
+from fxsmc.simulation.simulate import prepare_run
+
+from _c_build import needs_cc, run_example
+
+HD = HELD.index
+RUN = dict(q0=[1.0, 1.5], t_final=0.3, dt=1e-4, control_period=1e-3, integrator="rk4")
+
+
+def _law():
+    return FCFSMC(p=0.5, M0="nominal", s0=5e-3)
+
+
+def _advance(plant, controller, samples, **kw):
+    """Run the compiled fixed-step loop through samples 0 .. samples - 1; the state x (rows q, q̇[, τa])
+    after them: at sample ``samples``, or at the last sample of the run (which is not stepped)."""
+    prep = prepare_run(plant, controller, paper_reference(), **kw)
+    x = prep.x0.copy()
+    ws = new_workspace(plant.n, controller.model.workspace_size(), plant.workspace_size(), prep.cfg.delay)
+    out = np.zeros((prep.n_samples + 1, record_width(plant.n)))
+    code, done = _loop.run_fixed(prep.system, prep.cfg, 0, samples, prep.n_samples - 1, x, ws, new_accumulator(plant.n),
+                                 out)
+    assert code == 0 and done == samples
+    return x
+
+
+# -- delay ----------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("delay", [0, 1, 3])
+def test_delay_shifts_a_known_torque_sequence_by_exactly_k_periods(delay):
+    """The actuator's input at instant j is the command of instant j - k, zero before."""
+    prep = prepare_run(TwoLinkArm.paper_true(), _law(), actuator=Actuator(delay=delay), **RUN)
+    ws = new_workspace(2, 1, 1, delay)
+    commands = np.arange(1.0, 21.0)[:, None] * np.array([1.0, -10.0])
+    applied = []
+    for j, tau in enumerate(commands):
+        ws.held[HD.tau] = tau
+        _loop._actuate(prep.cfg, np.uint64(1), j, ws)
+        applied.append(ws.held[HD.tau_in].copy())
+    expected = np.vstack([np.zeros((delay, 2)), commands[: len(commands) - delay]])
+    assert np.array_equal(np.array(applied), expected)
+
+
+def test_a_delayed_loop_swings_free_until_the_first_torque_arrives():
+    """With k periods of delay the plant gets zero torque for k control periods: bitwise the
+    free swing there, and a different trajectory afterwards."""
+    plant, k, every = TwoLinkArm.paper_true(), 3, 10
+    free = simulate(plant, OpenLoop(torque=0.0), **RUN)
+    delayed = simulate(plant, _law(), actuator=Actuator(delay=k), **RUN)
+    prompt = simulate(plant, _law(), **RUN)
+    arrival = k * every  # the sample at which the first command reaches the joint
+    assert np.array_equal(delayed.q[: arrival + 1], free.q[: arrival + 1])
+    assert not np.array_equal(delayed.q[arrival + 2], free.q[arrival + 2])
+    assert not np.array_equal(prompt.q[arrival], free.q[arrival])
+    # the command itself (what the metrics and the record hold) is the law's, not the delayed one
+    assert np.all(delayed.tau[0] != 0.0)
+
+
+# -- torque-loop bandwidth ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "dopri5"])
+def test_the_lag_step_response_is_one_minus_exp(integrator):
+    """τa(t) = τc (1 - exp(-2πf t)) for a constant command from t = 0 (τa(0) = 0), to 1e-9."""
+    f, tau_c = 50.0, np.array([2.0, -3.0])
+    plant, law = TwoLinkArm.paper_true(), OpenLoop(torque=tuple(tau_c))
+    t_end = 0.02
+    kw = dict(q0=[0.1, 0.2], t_final=t_end, integrator=integrator, actuator=Actuator(bandwidth_hz=f))
+    if integrator == "rk4":
+        x = _advance(plant, law, int(round(t_end / 2e-5)) + 1, dt=2e-5, **kw)
+    else:
+        prep = prepare_run(plant, law, paper_reference(), dt=1e-3, rtol=1e-11, atol=1e-13, **kw)
+        x = prep.x0.copy()
+        ws = new_workspace(2, 1, 1, 0)
+        out = np.zeros((prep.n_samples + 1, record_width(2)))
+        code, _ = _loop.run_dopri5(prep.system, prep.cfg, x, ws, new_accumulator(2), out, np.zeros((7, 3, 2)),
+                                   np.zeros((4, 3, 2)), np.zeros(4, dtype=np.int64))
+        assert code == 0
+    assert x.shape == (3, 2)
+    np.testing.assert_allclose(x[2], tau_c * (1.0 - math.exp(-2.0 * math.pi * f * t_end)), rtol=0, atol=1e-9)
+
+
+def test_a_delayed_lag_starts_rising_when_the_command_arrives():
+    f, k, period, dt = 100.0, 2, 1e-3, 1e-5
+    law = OpenLoop(torque=1.0)
+    kw = dict(q0=[0.1, 0.2], t_final=0.02, dt=dt, control_period=period, actuator=Actuator(delay=k, bandwidth_hz=f))
+    for t in (0.5 * k * period, 0.01):
+        x = _advance(TwoLinkArm.paper_true(), law, int(round(t / dt)), **kw)
+        expected = 0.0 if t < k * period else 1.0 - math.exp(-2.0 * math.pi * f * (t - k * period))
+        np.testing.assert_allclose(x[2], expected, atol=1e-9)
+
+
+def test_a_fast_torque_loop_tends_to_the_ideal_actuator():
+    """As f grows the plant's trajectory converges to the ideal actuator's (first order in 1/f)."""
+    plant, ideal = TwoLinkArm.paper_true(), simulate(TwoLinkArm.paper_true(), _law(), **RUN)
+    gaps = [np.abs(simulate(plant, _law(), actuator=Actuator(bandwidth_hz=f), **RUN).q - ideal.q).max()
+            for f in (50.0, 200.0)]
+    assert gaps[1] < gaps[0] / 2.5
+
+
+# -- noise ----------------------------------------------------------------------------------------
+
+
+def test_gaussian_draws_have_standard_normal_statistics():
+    """Mean, variance and kurtosis of 200,000 draws within 5 standard errors; successive draws and
+    two streams uncorrelated within 5 standard errors."""
+    m = 200_000
+    key, other = np.uint64(stream_key(7, 0)), np.uint64(stream_key(7, 1))
+    z = np.array([gaussian(key, c) for c in range(m)])
+    w = np.array([gaussian(other, c) for c in range(m)])
+    se = 1.0 / math.sqrt(m)
+    assert abs(z.mean()) < 5 * se
+    assert abs(z.var() - 1.0) < 5 * math.sqrt(2.0) * se
+    assert abs(np.mean(z**4) - 3.0) < 5 * math.sqrt(96.0) * se
+    assert abs(np.corrcoef(z[1:], z[:-1])[0, 1]) < 5 * se
+    assert abs(np.corrcoef(z, w)[0, 1]) < 5 * se
+    assert abs(np.mean(np.abs(z) < 1.959964) - 0.95) < 5 * math.sqrt(0.95 * 0.05) * se
+
+
+def test_position_noise_is_added_before_quantisation():
+    sigma, bits = 1e-3, 17
+    sensor = Sensor(encoder_bits=bits, noise_q=sigma, seed=3)
+    prep = prepare_run(TwoLinkArm.paper_true(), _law(), sensor=sensor, **RUN)
+    ws = new_workspace(2, 1, 1, 0)
+    key = np.uint64(stream_key(3, 0))
+    q = np.array([0.3, -0.2])
+    quantum = 2 * math.pi / 2**bits
+    errors = []
+    for j in range(4000):
+        _loop._measure(prep.cfg, key, j, j, q, np.zeros(2), ws)
+        qm = ws.x_law[IN.q]
+        assert np.allclose(qm / quantum, np.round(qm / quantum), atol=1e-6)  # on the encoder grid
+        errors.append(qm - q)
+    e = np.array(errors).ravel()
+    se = sigma / math.sqrt(e.size)
+    assert abs(e.mean()) < 5 * se
+    # quantisation adds quantum²/12 of variance to σ²
+    assert abs(e.var() - (sigma**2 + quantum**2 / 12)) < 5 * math.sqrt(2.0) * sigma**2 / math.sqrt(e.size)
+
+
+def test_torque_noise_has_its_standard_deviation_per_period():
+    sigma = 0.7
+    prep = prepare_run(TwoLinkArm.paper_true(), _law(), actuator=Actuator(torque_noise=sigma), **RUN)
+    ws = new_workspace(2, 1, 1, 0)
+    key = np.uint64(stream_key(0, 0))
+    samples = []
+    for j in range(5000):
+        ws.held[HD.tau] = [1.0, 2.0]
+        _loop._actuate(prep.cfg, key, j, ws)
+        samples.append(ws.held[HD.tau_in] - [1.0, 2.0])
+        assert samples[-1][0] == pytest.approx(sigma * draw(key, j, CHANNEL_TAU, 0, 2), abs=1e-15)
+    s = np.array(samples)
+    assert np.abs(s.mean(axis=0)).max() < 5 * sigma / math.sqrt(len(s))
+    assert np.abs(s.std(axis=0) / sigma - 1.0).max() < 5 / math.sqrt(2 * len(s))
+
+
+def test_noise_is_bitwise_reproducible_from_its_seed():
+    sensor, actuator = Sensor(noise_q=1e-4, noise_dq=1e-3, seed=11), Actuator(torque_noise=0.5)
+    a = simulate(TwoLinkArm.paper_true(), _law(), sensor=sensor, actuator=actuator, **RUN)
+    b = simulate(TwoLinkArm.paper_true(), _law(), sensor=sensor, actuator=actuator, **RUN)
+    c = simulate(TwoLinkArm.paper_true(), _law(), sensor=Sensor(noise_q=1e-4, noise_dq=1e-3, seed=12),
+                 actuator=actuator, **RUN)
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.tau, b.tau)
+    assert not np.array_equal(a.tau, c.tau)
+
+
+def test_batch_noise_streams_are_per_run_and_independent_of_threads_and_chunks():
+    """Run r draws from (seed, r): a batch gives the same bits whatever its threads and chunks,
+    its run 0 is simulate's run, and two runs from the same start differ."""
+    kw = dict(RUN, sensor=Sensor(noise_q=1e-4, seed=5), actuator=Actuator(delay=1, torque_noise=0.3, bandwidth_hz=200.0))
+    kw.pop("q0")
+    starts = np.array([[1.0, 1.5]] * 3 + [[0.5, 0.2]])
+    plant = TwoLinkArm.paper_true()
+    one = simulate_batch(plant, _law(), paper_reference(), q0s=starts, threads=1, keep=[0], **kw)
+    two = simulate_batch(plant, _law(), paper_reference(), q0s=starts, threads=2, chunk=3, **kw)
+    assert one.info["path"] == "generic"  # the lanes take no hardware block: the generic path runs
+    assert np.array_equal(one.total_variation, two.total_variation)
+    assert np.array_equal(one.mae, two.mae)
+    assert len(set(one.total_variation[:3].tolist())) == 3  # same start, own streams
+    single = simulate(plant, _law(), q0=starts[0], **kw)
+    assert np.array_equal(one.trajectories[0].q, single.q)
+
+
+def test_blocks_off_give_the_plain_loop_bitwise():
+    """Delay 0, no bandwidth, no noise (a seed given or not): the very same run as without them."""
+    plain = simulate(TwoLinkArm.paper_true(), _law(), **RUN)
+    off = simulate(TwoLinkArm.paper_true(), _law(), sensor=Sensor(seed=99), actuator=Actuator(), **RUN)
+    assert np.array_equal(plain.q, off.q) and np.array_equal(plain.tau, off.tau)
+    assert plain.metrics == off.metrics
+    starts = [[1.0, 1.5], [0.2, 0.4]]
+    kw = {k: v for k, v in RUN.items() if k != "q0"}
+    lanes = simulate_batch(TwoLinkArm.paper_true(), _law(), paper_reference(), q0s=starts, actuator=Actuator(), **kw)
+    assert lanes.info["path"] == "lanes"  # the ideal actuator keeps the fast path
+
+
+# -- validation -----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("table, key, value, words", [
+    ("actuator", "delay", -1, "[actuator] delay must be an integer"),
+    ("actuator", "delay", 1.5, "[actuator] delay must be an integer"),
+    ("actuator", "bandwidth_hz", 0.0, "[actuator] bandwidth_hz must be a finite number > 0"),
+    ("actuator", "bandwidth_hz", 1e6, "[actuator] bandwidth_hz = 1e+06 Hz needs a step"),
+    ("actuator", "torque_noise", -0.1, "[actuator] torque_noise must be a finite number >= 0"),
+    ("actuator", "lag", 1.0, "[actuator] unknown key 'lag'"),
+    ("sensor", "noise_q", -1e-3, "[sensor] noise_q must be a finite number >= 0"),
+    ("sensor", "seed", -1, "[sensor] seed must be an integer"),
+])
+def test_bad_hardware_keys_are_named(table, key, value, words):
+    doc = {"simulation": {"t_final": 0.1, "dt": 1e-4}, table: {key: value}}
+    with pytest.raises(ParameterError) as err:
+        build(doc)
+    assert words in str(err.value)
+
+
+def test_noise_dq_needs_a_measured_velocity_and_dopri5_refuses_per_period_blocks():
+    with pytest.raises(ParameterError, match="noise_dq is the noise of a measured velocity"):
+        Sensor(velocity="difference", noise_dq=1e-3)
+    with pytest.raises(ParameterError, match="delay and torque_noise act per control period"):
+        simulate(TwoLinkArm.paper_true(), _law(), q0=[1.0, 1.5], t_final=0.1, dt=1e-3, integrator="dopri5",
+                 actuator=Actuator(delay=1))
+
+
+def test_a_scenario_carries_its_hardware_to_the_run():
+    doc = {"controller": {"s0": 5e-3}, "simulation": {"t_final": 0.3, "dt": 1e-4, "control_period": 1e-3},
+           "actuator": {"delay": 2, "bandwidth_hz": 100.0, "torque_noise": 0.1}, "sensor": {"noise_q": 1e-5, "seed": 4}}
+    sc = build(doc)
+    direct = simulate(sc.plant, sc.controller, sc.reference, q0=sc.simulation["q0"], t_final=0.3, dt=1e-4,
+                      control_period=1e-3, sensor=Sensor(noise_q=1e-5, seed=4),
+                      actuator=Actuator(delay=2, bandwidth_hz=100.0, torque_noise=0.1), keep_every=10)
+    assert np.array_equal(sc.run().q, direct.q)
+
+
+# -- the exported C loop --------------------------------------------------------------------------
+
+
+@needs_cc
+def test_example_loop_runs_the_hardware_blocks_like_simulate(tmp_path):
+    doc = {"controller": {"s0": 5e-3}, "simulation": {"t_final": 1.0, "dt": 1e-4, "control_period": 1e-3},
+           "actuator": {"delay": 2, "bandwidth_hz": 100.0, "torque_noise": 0.2},
+           "sensor": {"encoder_bits": 17, "noise_q": 1e-5, "seed": 4}}
+    scenario = build(doc)
+    settle, q_final = run_example(scenario, tmp_path / "c")
+    result = scenario.run(keep_every=1)
+    plain = build({k: v for k, v in doc.items() if k not in ("actuator",)}).run(keep_every=1)
+    assert q_final == pytest.approx(result.q[-1], abs=1e-9)
+    assert abs(q_final - plain.q[-1]).max() > 1e-6  # the blocks changed the run
