@@ -144,3 +144,39 @@ def test_bad_input_is_refused():
         simulate_mujoco(robot, controller, reference, q0=[0.0] * 6, t_final=0.01, dt=1e-3, control_period=1.5e-3)
     with pytest.raises(ParameterError, match="reference has 2 channels but the plant has 6 joints"):
         simulate_mujoco(robot, controller, constant_reference([0.0, 0.0]), q0=[0.0] * 6, t_final=0.01, dt=1e-3)
+    with pytest.raises(ParameterError, match="integrator must be 'rk4' with the MuJoCo engine"):
+        simulate_mujoco(robot, controller, reference, q0=[0.0] * 6, t_final=0.01, dt=1e-3, integrator="euler")
+
+
+def test_hardware_blocks_agree_with_the_compiled_loop():
+    """Delay, a 100 Hz torque loop (MuJoCo's own filter actuator, integrated by its RK4) and torque
+    noise (the same draws): MuJoCo and the compiled loop run the same closed loop."""
+    from fxsmc import FCFSMC, Actuator, simulate
+
+    robot = RobotArm.example("ur5", **UNCERTAIN)
+    law = FCFSMC(model=robot.nominal(), b0=15.0, m1=0.9, m2=1.1, s0=0.01)
+    reference = constant_reference([0.0, -1.0, 1.2, -0.3, 0.6, 0.0])
+    kw = dict(q0=[0.3, -1.2, 1.4, -0.5, 0.8, 0.1], t_final=0.1, dt=1e-4, control_period=1e-3, keep_every=100)
+    actuator = Actuator(delay=2, bandwidth_hz=100.0, torque_noise=0.2)
+    ours = simulate(robot, law, reference, actuator=actuator, **kw)
+    theirs = simulate_mujoco(robot, law, reference, actuator=actuator, **kw)
+    ideal = simulate_mujoco(robot, law, reference, **kw)
+    assert np.abs(ours.q[-1] - theirs.q[-1]).max() < 1e-8
+    assert np.abs(ours.dq[-1] - theirs.dq[-1]).max() < 1e-6
+    assert np.abs(ideal.q[-1] - theirs.q[-1]).max() > 1e-4  # the blocks act
+
+
+def test_a_mujoco_scenario_takes_rk4_and_the_actuator():
+    from fxsmc._validation import ParameterError
+    from fxsmc.scenario import build
+
+    doc = {"plant": {"model": "robot", "robot": "ur5"}, "controller": {"type": "pd-gravity", "kp": 100.0, "kd": 20.0},
+           "reference": {"type": "constant", "value": [0.0, -1.0, 1.2, -0.3, 0.6, 0.0]},
+           "simulation": {"engine": "mujoco", "integrator": "rk4", "t_final": 0.02, "dt": 1e-3,
+                          "q0": [0.3, -1.2, 1.4, -0.5, 0.8, 0.1]},
+           "actuator": {"delay": 1}}
+    result = build(doc).run()
+    assert result.info["engine"] == "mujoco" and result.info["actuator_delay"] == 1
+    doc["simulation"]["integrator"] = "euler"
+    with pytest.raises(ParameterError, match=r"\[simulation\] integrator must be 'rk4' with engine 'mujoco'"):
+        build(doc)

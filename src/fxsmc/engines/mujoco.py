@@ -225,7 +225,7 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
     check_greater("t_final", t_final, 0.0, "simulation horizon")
     from ..simulation.checks import check_actuator
 
-    actuator = check_actuator("actuator", actuator, False, float(dt), controller.name)
+    actuator = check_actuator("actuator", actuator, False, float(dt), getattr(controller, "name", "the law"))
     period = dt if control_period is None else float(control_period)
     every = int(round(period / dt))
     if every < 1 or abs(every * dt - period) > 1e-9 * max(period, dt):
@@ -260,7 +260,7 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
     rec = {k: np.empty((steps + 1, n)) for k in ("q", "dq", "q_d", "dq_d", "s", "tau", "p0", "p1", "p2")}
     tau = np.zeros(n)
     saturated = np.zeros(n)
-    delay, sigma, key = actuator.delay, actuator.torque_noise, np.uint64(stream_key(seed, 0))
+    delay, sigma, noise_key = actuator.delay, actuator.torque_noise, np.uint64(stream_key(seed, 0))
     line = np.zeros((delay + 1, n))  # the saturated torques in flight, a ring indexed by instant
     tau_in = np.zeros(n)  # after the delay and the noise: the plant's torque, or the torque loop's input
     instant = 0
@@ -282,7 +282,7 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
                 line[instant % (delay + 1)] = tau
                 tau_in = line[(instant - delay) % (delay + 1)].copy() if instant >= delay else np.zeros(n)
                 if sigma > 0.0:
-                    tau_in += sigma * np.array([draw(key, instant, CHANNEL_TAU, i, n) for i in range(n)])
+                    tau_in += sigma * np.array([draw(noise_key, instant, CHANNEL_TAU, i, n) for i in range(n)])
                 instant += 1
             for key, v in (("q", q), ("dq", dq), ("q_d", q_d), ("dq_d", dq_d), ("s", s), ("tau", tau),
                            ("p0", parts[0]), ("p1", parts[1]), ("p2", parts[2])):
