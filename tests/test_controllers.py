@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from fxsmc import FCFSMC, NFTSMC, SFSMC, FixedTSMC, PDGravity, functions as F
+from fxsmc import UserPlant
 from fxsmc._validation import ParameterError
+from fxsmc.plugins import plant_kernel
 from fxsmc.surfaces import fcfsm_surface, fixed_tsm_surface, nftsm_surface
 
 
@@ -150,3 +152,27 @@ def test_diagonal_gains_are_used_per_joint(rng, nominal):
         assert c.compute(0.0, q, dq, qd, dqd, ddqd).s == pytest.approx(s)
     with pytest.raises(ParameterError):
         FCFSMC(K2=np.array([[1.0, 0.5], [0.5, 1.0]]))
+
+
+def test_pd_gravity_defaults_are_per_joint_on_any_arm():
+    """Section 5's diagonals on two joints; Section 5's first-joint gains on every joint of another
+    arm (a 7-joint compare used to fail on the 2-entry defaults); a wrong length given is refused."""
+    two = PDGravity()
+    assert two.gain_values()["kp"].tolist() == [200.0, 200.0] and two.gain_values()["kd"].tolist() == [100.0, 80.0]
+    seven = PDGravity(model=_seven_joint_model())
+    assert seven.gain_values()["kp"].tolist() == [200.0] * 7 and seven.gain_values()["kd"].tolist() == [100.0] * 7
+    with pytest.raises(ParameterError, match="kp"):
+        PDGravity(kp=(200.0, 200.0), model=_seven_joint_model())
+
+
+@plant_kernel
+def _unit_terms(par, q, dq, M, cq, g, work):
+    for i in range(q.shape[0]):
+        for j in range(q.shape[0]):
+            M[i, j] = 1.0 if i == j else 0.0
+        cq[i] = 0.0
+        g[i] = 0.0
+
+
+def _seven_joint_model():
+    return UserPlant(_unit_terms, n=7)

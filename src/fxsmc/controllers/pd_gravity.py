@@ -42,7 +42,9 @@ def pd_gravity_law(par, gains, state, t, x, M0, out, W):
 
 @dataclass(frozen=True)
 class PDGravity(Controller):
-    """PD + gravity, eq. (75). Defaults: Section 5, k_p = diag(200, 200), k_d = diag(100, 80).
+    """PD + gravity, eq. (75). Defaults: Section 5, k_p = diag(200, 200), k_d = diag(100, 80) on
+    its two joints; on an arm with another number of joints (a robot), every joint takes Section
+    5's first-joint gains, k_p = 200, k_d = 100 (the paper gives no others).
 
     Parameters
     ----------
@@ -62,6 +64,9 @@ class PDGravity(Controller):
     gain_rows = GAINS
 
     def __post_init__(self):
+        for name, default in (("kp", EXPERIMENT["pd_kp"]), ("kd", EXPERIMENT["pd_kd"])):
+            if getattr(self, name) is default and self.n != len(default):  # not given: per joint
+                object.__setattr__(self, name, float(default[0]))
         self._gain("kp", "eq. 75")
         self._gain("kd", "eq. 75")
         check_choice("sign", self.sign, ("stabilising", "printed"), "eq. 75, docs/paper-notes.md item 3")
