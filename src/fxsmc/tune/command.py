@@ -85,7 +85,8 @@ def plan(path: Path, out: Path, *, storage: str | None = None, prefer: str | Non
     problems = {}
     for name in laws:
         problems[name] = Problem(name, sc.plant, sc.controller.model, sc.reference, sc.disturbance, sc.sensor, run,
-                                 law_parameters(table, name), config.torque_limit, config.objectives)
+                                 law_parameters(table, name), config.torque_limit, config.objectives,
+                                 actuator=sc.actuator)
         try:
             problems[name].controller({})
         except ValueError as exc:

@@ -63,6 +63,7 @@ class Problem:
     torque_limit: np.ndarray
     objectives: tuple
     threads: int | None = None
+    actuator: object = None  # fxsmc.Actuator of the scenario ([actuator]), None: ideal
 
     def controller(self, params: dict) -> Controller:
         """The law with ``params`` over the fixed parameters; raises ValueError (ParameterError)
@@ -89,7 +90,7 @@ class Problem:
                               f"gains rejected: {exc}")
         q0s, dq0s = starts
         batch = simulate_batch(self.plant, controller, self.reference, self.disturbance, q0s=q0s, dq0s=dq0s,
-                               sensor=self.sensor, threads=self.threads, **self.run)
+                               sensor=self.sensor, actuator=self.actuator, threads=self.threads, **self.run)
         run = self.settings()
         by = obj.deadline(run["t0"], run["t_final"])
         values = obj.aggregate(batch, by)  # all of them: the held-out tables show every one

@@ -67,7 +67,8 @@ def run_chunk(scenario_data: dict, columns: dict[str, np.ndarray], first: int, t
     settings.update(extra or {})
     b = simulate_batch(sc.plant, sc.controller, sc.reference, sc.disturbance, q0s=q0s, dq0s=dq0s,
                        plant_params=plant_parameters(sc.plant, columns, runs),
-                       disturbance_scale=columns.get("disturbance_scale"), sensor=sc.sensor, threads=threads,
+                       disturbance_scale=columns.get("disturbance_scale"), sensor=sc.sensor, actuator=sc.actuator,
+                       threads=threads,
                        **settings)
     qd0, dqd0 = sc.reference.evaluate(float(settings.get("t0", 0.0)))[:2]
     rows = {"run": np.arange(first, first + runs)}
