@@ -38,12 +38,20 @@ def test_an_edit_in_another_file_recompiles_and_nothing_else_does(tmp_path):
     assert g2 == 2.0 * g1
 
 
-def test_the_stamp_covers_every_source_file_and_the_tool_versions(tmp_path):
+def test_the_stamp_covers_every_source_file_and_the_tool_versions(tmp_path, monkeypatch):
     (tmp_path / "a.py").write_text("x = 1\n")
     (tmp_path / "sub").mkdir()
     (tmp_path / "sub" / "b.py").write_text("y = 2\n")
     before = source_stamp(tmp_path)
     (tmp_path / "sub" / "b.py").write_text("y = 3\n")
-    assert source_stamp(tmp_path) != before
-    (tmp_path / "notes.txt").write_text("not a source")
-    assert source_stamp(tmp_path) == source_stamp(tmp_path)
+    edited = source_stamp(tmp_path)
+    assert edited != before
+    (tmp_path / "sub" / "c.py").write_text("")  # a new, empty source file counts too (its path)
+    added = source_stamp(tmp_path)
+    assert added != edited
+    (tmp_path / "notes.txt").write_text("not a source")  # a file that is not Python does not
+    assert source_stamp(tmp_path) == added
+    import numba
+
+    monkeypatch.setattr(numba, "__version__", numba.__version__ + ".other")  # nor does another Numba
+    assert source_stamp(tmp_path) != added

@@ -15,6 +15,7 @@ from typer.testing import CliRunner
 
 from fxsmc.cli import app
 from fxsmc.export import ExportError, export_c, render
+from fxsmc.export.laws_c import EMITTERS
 from fxsmc.functions import fixed_tsm, s_p, sfsm, sig
 from fxsmc.scenario import build
 
@@ -37,6 +38,8 @@ VARIANTS = {
     "pd-gravity": ({"type": "pd-gravity"}, {}),
     "pd-gravity-printed": ({"type": "pd-gravity", "sign": "printed"}, {"torque_limit": 30.0}),
 }
+# and every law with a C emitter, as defaulted: a new law with C export is tested unasked
+VARIANTS.update({cls.name: ({"type": cls.name}, {}) for cls in EMITTERS if cls.name not in VARIANTS})
 #: laws whose torque is continuous in the state (Fixed TSMC is not: its slope jumps at |e| = delta1)
 CONTINUOUS = {"fcfsmc", "fcfsmc-scalar", "fcfsmc-saturated", "sfsmc-boundary-exact", "nftsmc-s0-scalar",
               "pd-gravity", "pd-gravity-printed"}

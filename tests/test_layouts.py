@@ -42,8 +42,12 @@ def test_layout_packs_by_name_and_rejects_missing_or_unknown_names():
         rows.pack(K0=[1, 2], K1=[4, 5, 6], n=3)
 
 
-@pytest.mark.parametrize("controller", [FCFSMC(K1=(1.0, 3.0)), FixedTSMC(include_b1=True), SFSMC(K4=(4.0, 6.0)),
-                                        NFTSMC(M0="scalar"), PDGravity()])
+#: every registered law as defaulted, and some non-default options
+PACKED = [cls() for cls in CONTROLLERS.values()] + [FCFSMC(K1=(1.0, 3.0)), FixedTSMC(include_b1=True),
+                                                     SFSMC(K4=(4.0, 6.0)), NFTSMC(M0="scalar"), PDGravity(kp=(3.0, 4.0))]
+
+
+@pytest.mark.parametrize("controller", PACKED, ids=lambda c: c.name)
 def test_every_law_packs_what_it_declares(controller):
     par, gains = controller.pack()
     cls = type(controller)
@@ -79,10 +83,16 @@ def test_plant_signal_metric_and_record_layouts():
     assert record_width(7) == 1 + RECORD.size * 7
 
 
-def test_registry_names_match_the_classes():
-    for name, cls in CONTROLLERS.items():
-        assert cls.name == name
-        assert callable(cls.kernel)
+@pytest.mark.parametrize("name", list(CONTROLLERS))
+def test_every_registered_law_is_a_scenario_type_and_runs_in_the_loop(name):
+    """The registry is what the scenario reader offers: [controller] type = NAME builds that class,
+    and its kernel closes the compiled loop (a short run ends "ok" with finite torques)."""
+    from fxsmc.scenario import build
+
+    sc = build({"controller": {"type": name}, "simulation": {"t_final": 0.01, "dt": 1e-4}})
+    assert type(sc.controller) is CONTROLLERS[name]
+    result = sc.run(keep_every=1)
+    assert result.status == "ok" and np.all(np.isfinite(result.tau)) and result.tau.shape == (101, 2)
 
 
 def _module_imports(path: Path, root: Path) -> set[str]:
