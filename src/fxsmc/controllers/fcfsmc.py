@@ -74,6 +74,46 @@ def fixed_time_smc_law(par, gains, state, t, x, M0, out, W):
     return STATUS_OK
 
 
+def fixed_time_smc_c(c, t) -> tuple[str, str]:
+    """The C of :func:`fixed_time_smc_law` (the same operations in the same order): FCFSMC, eqs.
+    (30)-(35) with the boundary layer (67), or Fixed TSMC, eq. (70), on the surface the class's
+    ``c_surface`` writes."""
+    from ..export import laws_c as C  # the shared C helpers (export imports the laws, not the reverse)
+
+    scalars = dict(p=c.p, q=c.q, r=c.r, k=c.k, b0=c.b0, b2=c.b2, gamma=c.gamma, s0=c.s0, **C.m0_constant(c))
+    surface_scalars, surface, eq = c.c_surface()
+    scalars.update(surface_scalars)
+    consts = C.consts(t, scalars, {"K0": C.diag(c, "K0"), "K1": C.diag(c, "K1"), "K2": C.diag(c, "K2")})
+    body = f"""{C.SIGNATURE}
+{{
+    real M0[N][N], cq0[N], g0[N], s[N], v[N], tau0[N], tau1[N], ts[N];
+    real u, denom, dq_norm;
+    int i{", j" if "M0_scalar" in scalars else ""};
+{C.nominal(c)}    for (i = 0; i < N; ++i) {{
+        const real e = q[i] - qd[i];
+        const real de = dq[i] - dqd[i];
+{surface}        s[i] = de + c_K1[i] * sp + c_K2[i] * fx_sig(e, c_q);  /* {eq} */
+        v[i] = (c_K1[i] * fp + c_K2[i] * fx_h_q(e, c_q)) * de;
+        tau0[i] = cq0[i] + g0[i];
+        tau1[i] = -c_K0[i] * fx_sig(s[i], c_r);
+    }}
+    fx_matvec_add(M0, ddqd, tau0, R(1.0));  /* eq. (31) */
+    fx_matvec_add(M0, v, tau1, R(-1.0));    /* eq. (32) */
+    for (i = 0; i < N; ++i)
+        ts[i] = tau0[i] + tau1[i];
+    dq_norm = fx_norm(dq);
+    /* eq. (34) with gamma of eq. (35) */
+    u = (c_k + c_b0 + c_b1 * fx_norm(q) + c_b2 * dq_norm * dq_norm + c_gamma * fx_norm(ts)) / (R(1.0) - c_gamma);
+    denom = fx_norm(s) + c_s0;  /* eq. (67); s0 = 0 is the unsmoothed eq. (33), 0 at s = 0 */
+    for (i = 0; i < N; ++i) {{
+        const real tau2 = denom > R(0.0) ? -s[i] / denom * u : R(0.0);
+        tau[i] = tau0[i] + tau1[i] + tau2;
+    }}
+}}
+"""
+    return consts, body
+
+
 @dataclass(frozen=True)
 class FixedTimeSMC(Controller):
     """The gains shared by FCFSMC (30)-(35) and Fixed TSMC (70): Table 1's defaults, s0 of
@@ -109,6 +149,7 @@ class FixedTimeSMC(Controller):
     model: Plant = field(default_factory=default_model)
 
     kernel = fixed_time_smc_law
+    c_law = fixed_time_smc_c
     parameters = PARAMETERS
     gain_rows = GAINS
 
@@ -172,5 +213,12 @@ class FCFSMC(FixedTimeSMC):
     def parameter_values(self) -> dict[str, float]:
         return self._values(FCFSM_SURFACE, self.delta, self.b1, _sp_coefficients(self.p, self.delta))
 
+    def c_surface(self) -> tuple[dict, str, str]:
+        """For :func:`fixed_time_smc_c`: the C of s^p (eq. 15) and f^p (eq. 17) in the surface (25)."""
+        l1, l2, l3 = _sp_coefficients(self.p, self.delta)
+        surface = ("        const real sp = fx_s_p(e, c_p, c_delta, c_l1, c_l2, c_l3);  /* eq. (15) */\n"
+                   "        const real fp = fx_f_p(e, c_p, c_delta, c_l1, c_l2, c_l3);  /* eq. (17) */\n")
+        return dict(delta=self.delta, l1=l1, l2=l2, l3=l3, b1=self.b1), surface, "eq. (25)"
 
-__all__ = ["FCFSMC", "FixedTimeSMC", "fixed_time_smc_law"]
+
+__all__ = ["FCFSMC", "FixedTimeSMC", "fixed_time_smc_law", "fixed_time_smc_c"]

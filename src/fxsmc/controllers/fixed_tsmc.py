@@ -40,5 +40,13 @@ class FixedTSMC(FixedTimeSMC):
         b1 = self.b1 if self.include_b1 else 0.0
         return self._values(FIXED_TSM_SURFACE, self.delta1, b1, (0.0, 0.0, 0.0))
 
+    def c_surface(self) -> tuple[dict, str, str]:
+        """For the C of the law: s1^p (eq. 26) and its slope in the surface (27); b1 only with
+        ``include_b1``."""
+        surface = ("        const real sp = fx_fixed_tsm(e, c_p, c_delta1, c_chord);  /* eq. (26) */\n"
+                   "        const real fp = fx_fixed_tsm_slope(e, c_p, c_delta1, c_chord);\n")
+        b1 = self.b1 if self.include_b1 else 0.0
+        return dict(delta1=self.delta1, chord=self.delta1 ** (self.p - 1.0), b1=b1), surface, "eq. (27)"
+
 
 __all__ = ["FixedTSMC"]

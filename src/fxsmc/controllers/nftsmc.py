@@ -74,6 +74,81 @@ def nftsmc_law(par, gains, state, t, x, M0, out, W):
     return STATUS_OK
 
 
+def nftsmc_c(c, t) -> tuple[str, str]:
+    """NFTSMC, eq. (72): C q̇ read as C0 q̇, ||M0^-1|| as 1/lambda_min(M0), surface gains 1;
+    M0^-1 and lambda_min in closed form at n = 2, by Cholesky and Jacobi otherwise (as Python)."""
+    from ..export import laws_c as C  # the shared C helpers (export imports the laws, not the reverse)
+
+    g1, g2 = C.diag(c, "Gamma1"), C.diag(c, "Gamma2")
+    scalars = dict(b0=c.b0, b1=c.b1, b2=c.b2, M1=c.M1, M2=c.M2, s0=c.s0, **C.m0_constant(c))
+    consts = C.consts(t, scalars, {"Gamma1": g1, "Gamma2": g2})
+    if c.model.n == 2:
+        inverse = """    /* f2 = M0^-1 (C0 dq + G0), closed form (M0 is positive definite) */
+    det = M0[0][0] * M0[1][1] - M0[0][1] * M0[1][0];
+    f2[0] = (M0[1][1] * h[0] - M0[0][1] * h[1]) / det;
+    f2[1] = (M0[0][0] * h[1] - M0[1][0] * h[0]) / det;
+    q_norm = fx_norm(q);
+    dq_norm = fx_norm(dq);
+    /* zeta = ||M0^-1|| (b0 + b1 ||q|| + b2 ||dq||^2), with ||M0^-1|| = 1 / lambda_min(M0) */
+    half_tr = R(0.5) * (M0[0][0] + M0[1][1]);
+    {
+        const real d = half_tr * half_tr - det;
+        zeta = (c_b0 + c_b1 * q_norm + c_b2 * dq_norm * dq_norm) / (half_tr - fx_sqrt(d > R(0.0) ? d : R(0.0)));
+    }
+"""
+        locals_ = "real det, half_tr, zeta, q_norm, dq_norm, denom;"
+    else:
+        # Python's law fails (no torque) when M0 is not positive definite; here the caller gets a
+        # non-finite torque and the P_E_NONFINITE_TORQUE code with the safe G0(q)
+        inverse = """    /* f2 = M0^-1 (C0 dq + G0) by Cholesky; NaN if M0 is not positive definite */
+    if (!fx_solve_spd(M0, h, f2)) {
+        for (i = 0; i < N; ++i)
+            tau[i] = NAN;
+        return;
+    }
+    lam_min = fx_min_eigenvalue_sym(M0);  /* ||M0^-1|| = 1 / lambda_min(M0) */
+    if (!(lam_min > R(0.0))) {
+        for (i = 0; i < N; ++i)
+            tau[i] = NAN;
+        return;
+    }
+    q_norm = fx_norm(q);
+    dq_norm = fx_norm(dq);
+    zeta = (c_b0 + c_b1 * q_norm + c_b2 * dq_norm * dq_norm) / lam_min;
+"""
+        locals_ = "real lam_min, zeta, q_norm, dq_norm, denom;"
+    body = ("" if c.model.n == 2 else C.linalg(t)) + f"""{C.SIGNATURE}
+{{
+    real M0[N][N], cq0[N], g0[N], h[N], f2[N], s[N], cont[N], sw[N], p0[N], p1[N], p2[N];
+    {locals_}
+    int i{", j" if "M0_scalar" in scalars else ""};
+{C.nominal(c)}    for (i = 0; i < N; ++i)
+        h[i] = cq0[i] + g0[i];
+{inverse}    for (i = 0; i < N; ++i) {{
+        const real e = q[i] - qd[i];
+        const real de = dq[i] - dqd[i];
+        s[i] = e + fx_sig(e, c_Gamma1[i]) + fx_sig(de, c_Gamma2[i]);  /* s3 of eq. (72) */
+        f2[i] = -f2[i] - ddqd[i];                                       /* F2 of eq. (72) */
+    }}
+    denom = fx_norm(s) + c_s0;
+    for (i = 0; i < N; ++i) {{
+        const real e = q[i] - qd[i];
+        const real de = dq[i] - dqd[i];
+        const real a1 = c_Gamma1[i], a2 = c_Gamma2[i];
+        cont[i] = c_M2 * s[i] + (R(1.0) + a1 * fx_abs_pow(e, a1 - R(1.0))) * fx_sig(de, R(2.0) - a2) / a2;
+        sw[i] = denom > R(0.0) ? (zeta + c_M1) * s[i] / denom : R(0.0);
+        p0[i] = p1[i] = p2[i] = R(0.0);
+    }}
+    fx_matvec_add(M0, f2, p0, R(-1.0));
+    fx_matvec_add(M0, cont, p1, R(-1.0));
+    fx_matvec_add(M0, sw, p2, R(-1.0));
+    for (i = 0; i < N; ++i)
+        tau[i] = p0[i] + p1[i] + p2[i];
+}}
+"""
+    return consts, body
+
+
 @dataclass(frozen=True)
 class NFTSMC(Controller):
     """NFTSMC, eq. (72). Defaults: Section 4.2 (Γ1 = diag(2, 2), Γ2 = diag(5/3, 5/3),
@@ -105,6 +180,7 @@ class NFTSMC(Controller):
 
     name = "nftsmc"
     kernel = nftsmc_law
+    c_law = nftsmc_c
     parameters = PARAMETERS
     gain_rows = GAINS
 

@@ -40,6 +40,28 @@ def pd_gravity_law(par, gains, state, t, x, M0, out, W):
     return STATUS_OK
 
 
+def pd_gravity_c(c, t) -> tuple[str, str]:
+    """PD + gravity, eq. (75): tau = G0(q) - kp e - kd de (stabilising) or + (as printed)."""
+    from ..export import laws_c as C  # the shared C helpers (export imports the laws, not the reverse)
+
+    sign = -1.0 if c.sign == "stabilising" else 1.0
+    consts = C.consts(t, {"sign": sign}, {"kp": C.diag(c, "kp"), "kd": C.diag(c, "kd")})
+    body = f"""{C.SIGNATURE}
+{{
+    real g0[N];
+    int i;
+    (void)ddqd;
+    nom_gravity(q, g0);
+    for (i = 0; i < N; ++i) {{
+        const real e = q[i] - qd[i];
+        const real de = dq[i] - dqd[i];
+        tau[i] = g0[i] + c_sign * (c_kp[i] * e + c_kd[i] * de);  /* eq. (75) */
+    }}
+}}
+"""
+    return consts, body
+
+
 @dataclass(frozen=True)
 class PDGravity(Controller):
     """PD + gravity, eq. (75). Defaults: Section 5, k_p = diag(200, 200), k_d = diag(100, 80) on
@@ -60,6 +82,7 @@ class PDGravity(Controller):
 
     name = "pd-gravity"
     kernel = pd_gravity_law
+    c_law = pd_gravity_c
     parameters = PARAMETERS
     gain_rows = GAINS
 

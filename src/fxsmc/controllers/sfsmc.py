@@ -21,7 +21,7 @@ from .._jit import kernel
 from .._kinds import STATUS_OK
 from .._layout import Layout, Rows
 from .._validation import check_choice, check_greater, check_nonnegative, check_open_interval
-from ..functions import _abs_pow, _sfsm, _sfsm_slope, _sgn, _sig
+from ..functions import _abs_pow, _sfsm, _sfsm_slope, _sgn, _sig, sfsm_coefficients
 from ..paper import S0, SFSMC_SECTION4, TABLE1
 from ..plants import Plant
 from ..plugins import IN, OUT
@@ -75,6 +75,51 @@ def sfsmc_law(par, gains, state, t, x, M0, out, W):
     return STATUS_OK
 
 
+def sfsmc_c(c, t) -> tuple[str, str]:
+    """SFSMC, eq. (71), on the SFSM surface (29) with the corrected s2 of eq. (28)."""
+    from ..export import laws_c as C  # the shared C helpers (export imports the laws, not the reverse)
+
+    A, B = sfsm_coefficients(c.delta2)
+    scalars = dict(delta2=c.delta2, A=A, B=B, ln_delta2=math.log(c.delta2), beta=c.beta, v1=c.v1, v2=c.v2,
+                   b0=c.b0, b1=c.b1, gamma=c.gamma, slope_factor=c.beta if c.eta_slope == "exact" else 1.0,
+                   **C.m0_constant(c))
+    if c.switching == "sign":
+        switching = ("    for (i = 0; i < N; ++i)  /* sgn(s2) as printed */\n"
+                     "        tau[i] = minus_eta[i] + tau0[i] + -fx_sgn(s[i]) * u;\n")
+    else:
+        scalars["s0"] = c.s0
+        switching = ("    denom = fx_norm(s) + c_s0;  /* Remark 12: the boundary layer of eq. (67) */\n"
+                     "    for (i = 0; i < N; ++i) {\n"
+                     "        const real tau1 = denom > R(0.0) ? -s[i] / denom * u : R(0.0);\n"
+                     "        tau[i] = minus_eta[i] + tau0[i] + tau1;\n"
+                     "    }\n")
+    arrays = {k: C.diag(c, k) for k in ("K1", "K2", "K3", "K4")}
+    consts = C.consts(t, scalars, arrays)
+    body = f"""{C.SIGNATURE}
+{{
+    real M0[N][N], cq0[N], g0[N], s[N], w[N], minus_eta[N], tau0[N];
+    real u, acc = R(0.0), dq_norm{", denom" if c.switching != "sign" else ""};
+    int i{", j" if "M0_scalar" in scalars else ""};
+{C.nominal(c)}    for (i = 0; i < N; ++i) {{
+        const real e = q[i] - qd[i];
+        const real de = dq[i] - dqd[i];
+        s[i] = de + c_K1[i] * fx_sfsm(e, c_delta2, c_A, c_B) + c_K2[i] * fx_sig(e, c_beta);  /* eq. (29) */
+        w[i] = (c_K1[i] * fx_sfsm_slope(e, c_delta2, c_A, c_B, c_ln_delta2)
+                + c_K2[i] * c_slope_factor * fx_abs_pow(e, c_beta - R(1.0))) * de;
+        minus_eta[i] = cq0[i] + g0[i];
+        tau0[i] = -c_K3[i] * fx_sig(s[i], c_v1) - c_K4[i] * fx_sig(s[i], c_v2);
+    }}
+    fx_matvec_add(M0, w, minus_eta, R(-1.0));
+    fx_matvec_add(M0, ddqd, minus_eta, R(1.0));
+    for (i = 0; i < N; ++i)
+        acc += (tau0[i] + minus_eta[i]) * (tau0[i] + minus_eta[i]);
+    dq_norm = fx_norm(dq);
+    u = (c_b0 + c_b1 * dq_norm * dq_norm + c_gamma * fx_pow(acc, R(0.5))) / (R(1.0) - c_gamma);
+{switching}}}
+"""
+    return consts, body
+
+
 @dataclass(frozen=True)
 class SFSMC(Controller):
     """SFSMC, eq. (71). Defaults: Section 4.2 (K3 = K4 = 5, v1 = 2.5, v2 = 0.5, δ2 = 0.3,
@@ -118,6 +163,7 @@ class SFSMC(Controller):
 
     name = "sfsmc"
     kernel = sfsmc_law
+    c_law = sfsmc_c
     parameters = PARAMETERS
     gain_rows = GAINS
 
