@@ -1,5 +1,5 @@
 """The code paths that run: the closed-form two-link dynamics against a general solve, the
-n > 2 linear algebra against NumPy, and the DOPRI5 tableau's order conditions."""
+n > 2 linear algebra against NumPy, and the order conditions of every Runge-Kutta tableau."""
 
 from fractions import Fraction
 
@@ -9,7 +9,8 @@ import pytest
 from fxsmc import TwoLinkArm
 from fxsmc._jit import jit
 from fxsmc._linalg import min_eigenvalue_sym, solve_spd
-from fxsmc.simulation._loop import DOPRI5_A, DOPRI5_C, DOPRI5_D, DOPRI5_E
+from fxsmc.simulation import tableaus
+from fxsmc.simulation.tableaus import DOPRI5_A, DOPRI5_C, DOPRI5_D, DOPRI5_E
 
 
 def test_closed_form_forward_dynamics_equals_a_solve_of_M_Cq_G(rng):
@@ -83,3 +84,15 @@ def test_dopri5_tableau_satisfies_its_order_conditions():
     assert np.abs(_order_conditions(b4, A, c)[5]).max() > 1e-6  # and it really is only 4th order
     # the dense output is exact at both ends of a step: Σ d_i = 0 (no correction at θ = 0, 1)
     assert abs(sum(Fraction(x).limit_denominator(10**12) for x in DOPRI5_D)) < Fraction(1, 10**9)
+
+
+@pytest.mark.parametrize("name, c, A, b, order", tableaus.FIXED, ids=[row[0] for row in tableaus.FIXED])
+def test_fixed_step_tableaus_satisfy_their_order_conditions(name, c, A, b, order):
+    """The tableaus the fixed-step loop runs (simulation/tableaus.py): every condition up to their
+    order holds, and the next order fails (they are no better than stated)."""
+    assert A.sum(axis=1) == pytest.approx(c, abs=1e-15)
+    assert np.all(np.triu(A) == 0.0)  # explicit
+    conditions = _order_conditions(b, A, c)
+    for k in range(1, order + 1):
+        assert np.abs(conditions[k]).max() < 1e-15, f"{name} fails order {k}"
+    assert np.abs(conditions[order + 1]).max() > 1e-3
