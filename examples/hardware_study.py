@@ -77,8 +77,8 @@ def main():
     controller = sc.controller if args.s0 is None else dataclasses.replace(sc.controller, s0=args.s0)
     s0_star = boundary_layer_rule(controller, sc.plant, sc.reference, T, sim["t_final"])
     g = s0_star / controller.s0
-    print(f"{args.scenario}: T = {T:g} s, dt = {sim['dt']:g} s, t_final = {sim['t_final']:g} s, s0 = {controller.s0:g}, "
-          f"s0* = {s0_star:.4g}, discrete gain g = s0*/s0 = {g:.3g}\n")
+    print(f"{args.scenario}: T = {T:g} s, dt = {sim['dt']:g} s, t_final = {sim['t_final']:g} s, "
+          f"s0 = {controller.s0:g}, s0* = {s0_star:.4g}, discrete gain g = s0*/s0 = {g:.3g}\n")
     print("| delay (periods) | bandwidth (Hz) | d_eff | status | settling, worst joint (s) | chattering (N m/period) "
           "| peak abs(tau) (N m) |")
     print("|---|---|---|---|---|---|---|")
