@@ -24,7 +24,8 @@ _EXPORTS = {
     "Plant": ".plants", "TwoLinkArm": ".plants", "UserPlant": ".plants",
     "constant_reference": ".references", "experiment_reference": ".references", "paper_reference": ".references",
     "BatchResult": ".simulation", "Sensor": ".simulation", "Actuator": ".simulation",
-    "SimulationDiverged": ".simulation", "SimulationResult": ".simulation", "simulate": ".simulation", "simulate_batch": ".simulation",
+    "SimulationDiverged": ".simulation", "SimulationResult": ".simulation", "simulate": ".simulation",
+    "simulate_batch": ".simulation",
 }
 
 __all__ = [
