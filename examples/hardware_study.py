@@ -6,7 +6,9 @@ For a scenario (default: the Section 5 stand-in) at its control period, or at --
    control periods and a torque loop of 50-500 Hz or none: worst settling time, chattering
    (mean |Δτ| per period over the last quarter of the run, worst joint), peak |τ|, status.
 2. Where the boundary layer loses stability: s0 swept as s0*/g for discrete gains g, against
-   the rule of docs/hardware.md (g below 2 sin(π / (2 (2 d_eff + 1))), d_eff = d + 1/(2πfT)).
+   the rule of docs/hardware.md: the sampled sliding dynamics s_{j+1} = s_j - g ā_j with the
+   command of instant j - d through the torque loop (ā_j its mean over period j) is stable while
+   g < g_crit(d, f, T), which is 2 sin(π / (2 (2d + 1))) without a torque loop.
 
     python examples/hardware_study.py examples/experiment_fcfsmc.toml
     python examples/hardware_study.py examples/panda_fcfsmc.toml --period 1e-3 --s0 5e-3 --t-final 2
@@ -26,7 +28,7 @@ from fxsmc.tune.rule import boundary_layer_rule
 
 DELAYS = (0, 1, 2, 3)
 BANDWIDTHS = (50.0, 100.0, 200.0, 500.0, None)
-GAINS = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0)
+GAINS = (0.2, 0.3, 0.4, 0.5, 0.6, 0.75, 1.0, 1.25, 1.5, 2.0)
 
 
 def effective_delay(delay: int, bandwidth_hz: float | None, period: float) -> float:
@@ -34,13 +36,43 @@ def effective_delay(delay: int, bandwidth_hz: float | None, period: float) -> fl
     return delay + (0.0 if bandwidth_hz is None else 1.0 / (2.0 * math.pi * bandwidth_hz * period))
 
 
-def stability_gain(d: float) -> float:
-    """The largest discrete gain g for which s_{k+1} = s_k - g s_{k-d} is stable."""
-    return 2.0 * math.sin(math.pi / (2.0 * (2.0 * d + 1.0)))
+def loop_matrix(g: float, d: int, bandwidth_hz: float | None, period: float) -> np.ndarray:
+    """One control period of the sampled sliding dynamics inside the layer, state
+    [s_j, a_j, c_{j-1}, ..., c_{j-d}]: the command c_j = s_j (scaled so that the plant's gain is
+    g), applied from j + d through the torque loop a (exact over the period for a held input)."""
+    n = 2 + d
+    e = np.eye(n)
+    c_now = e[0]
+    w = c_now if d == 0 else e[1 + d]  # the input held over period j: c_{j-d}
+    if bandwidth_hz is None:
+        mean_a, next_a = w, np.zeros(n)
+    else:
+        wt = 2.0 * math.pi * bandwidth_hz * period
+        beta = math.exp(-wt)
+        m = (1.0 - beta) / wt  # a(t) = w + (a_j - w) exp(-2πf t): its mean over the period
+        mean_a, next_a = (1.0 - m) * w + m * e[1], beta * e[1] + (1.0 - beta) * w
+    M = np.zeros((n, n))
+    M[0] = e[0] - g * mean_a
+    M[1] = next_a
+    for k in range(1, d + 1):
+        M[1 + k] = c_now if k == 1 else e[k]
+    return M
+
+
+def stability_gain(d: int, bandwidth_hz: float | None, period: float) -> float:
+    """The largest g for which :func:`loop_matrix` is stable (bisection on its spectral radius);
+    2 sin(π / (2 (2d + 1))) without a torque loop."""
+    lo, hi = 0.0, 8.0
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        stable = np.abs(np.linalg.eigvals(loop_matrix(mid, d, bandwidth_hz, period))).max() < 1.0
+        lo, hi = (mid, hi) if stable else (lo, mid)
+    return lo
 
 
 def monotone_gain(d: float) -> float:
-    """The largest g for which it decays without sign changes: max of z^d (1 - z) on [0, 1]."""
+    """Without a torque loop, the largest g for which s decays without sign changes: the max of
+    z^d (1 - z) on [0, 1]."""
     return d**d / (d + 1.0) ** (d + 1.0) if d > 0 else 1.0
 
 
@@ -66,6 +98,7 @@ def main():
     ap.add_argument("--period", type=float, default=None, help="control period (default: the scenario's)")
     ap.add_argument("--s0", type=float, default=None, help="boundary layer (default: the scenario's)")
     ap.add_argument("--t-final", type=float, default=None)
+    ap.add_argument("--boundary-only", action="store_true", help="only part 2")
     args = ap.parse_args()
     sc = load(args.scenario)
     sim = dict(sc.simulation, keep_every=1)
@@ -82,24 +115,24 @@ def main():
     print("| delay (periods) | bandwidth (Hz) | d_eff | status | settling, worst joint (s) | chattering (N m/period) "
           "| peak abs(tau) (N m) |")
     print("|---|---|---|---|---|---|---|")
-    for d in DELAYS:
+    for d in () if args.boundary_only else DELAYS:
         for f in BANDWIDTHS:
             status, settle, chatter, peak = run(sc, controller, sim, Actuator(delay=d, bandwidth_hz=f))
             print(f"| {d} | {'none' if f is None else f'{f:g}'} | {effective_delay(d, f, T):.2f} | {status} | "
                   f"{fmt_settle(settle)} | {chatter:.3g} | {peak:.3g} |")
-    print("\nWhere the boundary layer loses stability: s0 = s0*/g; predicted stable while g < g_crit(d_eff),\n"
-          "free of sign flips while g <= g_mono(d_eff)\n")
+    print("\nWhere the boundary layer loses stability: s0 = s0*/g, chattering (N m/period) measured; predicted\n"
+          "stable while g < g_crit(d, f, T); without a torque loop, free of sign flips while g <= g_mono(d)\n")
     print("| delay | bandwidth (Hz) | g_mono | g_crit | " + " | ".join(f"g = {x:g}" for x in GAINS) + " |")
     print("|---|---|---|---|" + "---|" * len(GAINS))
     for d in DELAYS:
         for f in (None, 200.0):
-            de = effective_delay(d, f, T)
+            mono = f"{monotone_gain(d):.3g}" if f is None else "-"
             cells = []
             for x in GAINS:
                 status, _, chatter, _ = run(sc, dataclasses.replace(controller, s0=s0_star / x), sim,
                                             Actuator(delay=d, bandwidth_hz=f))
                 cells.append(f"{chatter:.2g}" if status == "ok" else status)
-            print(f"| {d} | {'none' if f is None else f'{f:g}'} | {monotone_gain(de):.3g} | {stability_gain(de):.3g} | "
+            print(f"| {d} | {'none' if f is None else f'{f:g}'} | {mono} | {stability_gain(d, f, T):.3g} | "
                   + " | ".join(cells) + " |")
 
 
