@@ -176,3 +176,39 @@ def _unit_terms(par, q, dq, M, cq, g, work):
 
 def _seven_joint_model():
     return UserPlant(_unit_terms, n=7)
+
+
+def _range_cases():
+    from fxsmc.controllers import CONTROLLERS
+
+    for law, cls in CONTROLLERS.items():
+        for name, rng in cls.ranges.items():
+            yield pytest.param(cls, name, rng, id=f"{law}-{name}")
+
+
+@pytest.mark.parametrize("cls, name, rng", list(_range_cases()))
+def test_declared_ranges_are_what_the_law_validates(cls, name, rng):
+    """Each law's ``ranges`` (read by the tuner) against its constructor: the default lies inside,
+    a value at an open bound or beyond a bound is refused with a message naming the parameter."""
+    default = getattr(cls(), name)
+    assert np.all([rng.contains(float(v)) for v in np.ravel(default)])
+    outside = []
+    for bound, is_open, step in ((rng.low, rng.low_open, -1.0), (rng.high, rng.high_open, 1.0)):
+        if np.isfinite(bound):
+            outside.append(bound + step * max(1e-3, 1e-3 * abs(bound)))
+            if is_open:
+                outside.append(bound)
+    assert outside
+    for value in outside:
+        with pytest.raises(ParameterError, match=name):
+            cls(**{name: value})
+
+
+def test_the_tuner_reads_the_laws_ranges():
+    from fxsmc.controllers import CONTROLLERS
+    from fxsmc.tune.space import SPACES
+
+    for law, gains in SPACES.items():
+        for name, (domain, dim) in gains.items():
+            assert domain is CONTROLLERS[law].ranges[name]
+            assert domain.contains(dim.low) and domain.contains(dim.high), (law, name)

@@ -51,6 +51,39 @@ class ControlOutput:
     s: np.ndarray
 
 
+INF = float("inf")
+
+
+class Range(NamedTuple):
+    """The admissible range of a parameter that a law validates, low <(=) value <(=) high, and
+    where the paper states it; declared once in the law's ``ranges``, read by the tuner
+    (``fxsmc.tune.space``) and held to the law's validation by ``tests/test_controllers.py``."""
+
+    low: float
+    high: float
+    low_open: bool
+    high_open: bool
+    where: str
+
+    def text(self, name: str) -> str:
+        lo = "" if self.low == -INF else f"{self.low:g} {'<' if self.low_open else '<='} "
+        hi = "" if self.high == INF else f" {'<' if self.high_open else '<='} {self.high:g}"
+        return f"{lo}{name}{hi} ({self.where})"
+
+    def contains(self, value: float) -> bool:
+        above = value > self.low if self.low_open else value >= self.low
+        below = value < self.high if self.high_open else value <= self.high
+        return above and below
+
+
+def positive(where: str) -> Range:
+    return Range(0.0, INF, True, True, where)
+
+
+def above_one(where: str) -> Range:
+    return Range(1.0, INF, True, True, where)
+
+
 class Controller(ABC):
     """Base of every control law. Subclasses are frozen dataclasses validated when built.
 
@@ -67,6 +100,8 @@ class Controller(ABC):
     gain_rows: ClassVar[Rows] = Rows()
     #: slots of persistent state the law keeps across control instants
     state_size: ClassVar[int] = 0
+    #: the admissible ranges of the law's scalar parameters and gains, as it validates them
+    ranges: ClassVar[dict[str, Range]] = {}
     model: Plant
 
     @property

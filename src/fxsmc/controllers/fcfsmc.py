@@ -25,7 +25,7 @@ from ..paper import S0, TABLE1
 from ..plants import Plant
 from ..plugins import IN, OUT
 from ._common import apply_m0_reading, matvec_add, norm, norm_sum
-from .base import Controller, check_bounds, check_M0, default_model
+from .base import Controller, Range, above_one, check_bounds, check_M0, default_model, positive
 
 FCFSM_SURFACE, FIXED_TSM_SURFACE = 1.0, 2.0
 
@@ -152,6 +152,10 @@ class FixedTimeSMC(Controller):
     c_law = fixed_time_smc_c
     parameters = PARAMETERS
     gain_rows = GAINS
+    #: what _validate checks (p's equation is the surface's: eq. 15 or 26)
+    ranges = {"p": Range(0.0, 1.0, True, True, "eq. 15"), "q": above_one("eq. 19"), "r": above_one("eq. 32"),
+              "k": positive("eq. 34"), "K0": positive("eq. 32"), "K1": positive("eq. 25"), "K2": positive("eq. 25"),
+              "s0": Range(0.0, float("inf"), False, True, "eq. 67")}
 
     def _validate(self, eq_p: str) -> None:
         check_open_interval("p", self.p, 0.0, 1.0, eq_p)
@@ -205,6 +209,7 @@ class FCFSMC(FixedTimeSMC):
     delta: float = TABLE1["delta"]
 
     name = "fcfsmc"
+    ranges = {**FixedTimeSMC.ranges, "delta": Range(0.0, 1.0, True, False, "eq. 15")}
 
     def __post_init__(self):
         self._validate("eq. 15")

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from .._validation import check_half_open
 from ..paper import TABLE1
+from .base import Range
 from .fcfsmc import FIXED_TSM_SURFACE, FixedTimeSMC
 
 
@@ -31,6 +32,7 @@ class FixedTSMC(FixedTimeSMC):
     include_b1: bool = False
 
     name = "fixed-tsmc"
+    ranges = {**FixedTimeSMC.ranges, "delta1": Range(0.0, 1.0, True, False, "eq. 26")}
 
     def __post_init__(self):
         self._validate("eq. 26")

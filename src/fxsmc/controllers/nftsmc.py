@@ -25,7 +25,7 @@ from ..paper import NFTSMC_SECTION4, TABLE1
 from ..plants import Plant
 from ..plugins import IN, LAW_SCRATCH_VECTORS, OUT
 from ._common import apply_m0_reading, matvec_add, norm
-from .base import Controller, check_M0, default_model
+from .base import Controller, Range, above_one, check_M0, default_model, positive
 
 PARAMETERS = Layout("b0", "b1", "b2", "M1", "M2", "s0", "M0_scalar")
 GAINS = Rows("Gamma1", "Gamma2")
@@ -183,6 +183,9 @@ class NFTSMC(Controller):
     c_law = nftsmc_c
     parameters = PARAMETERS
     gain_rows = GAINS
+    #: what __post_init__ checks
+    ranges = {"Gamma1": above_one("eq. 72; also Gamma1 > Gamma2"), "Gamma2": Range(1.0, 2.0, True, True, "eq. 72"),
+              "M1": positive("eq. 72"), "M2": positive("eq. 72"), "s0": Range(0.0, float("inf"), False, True, "eq. 72")}
 
     def __post_init__(self):
         g1 = self._gain("Gamma1", "eq. 72")

@@ -26,7 +26,7 @@ from ..paper import S0, SFSMC_SECTION4, TABLE1
 from ..plants import Plant
 from ..plugins import IN, OUT
 from ._common import apply_m0_reading, matvec_add, norm
-from .base import Controller, check_bounds, check_M0, default_model
+from .base import Controller, Range, above_one, check_bounds, check_M0, default_model, positive
 
 SWITCH_SIGN, SWITCH_BOUNDARY_LAYER = 0.0, 1.0
 SLOPE_PRINTED, SLOPE_EXACT = 0.0, 1.0
@@ -166,6 +166,11 @@ class SFSMC(Controller):
     c_law = sfsmc_c
     parameters = PARAMETERS
     gain_rows = GAINS
+    #: what __post_init__ checks
+    ranges = {"delta2": Range(0.0, math.exp(-1.0), True, True, "eq. 28"), "beta": above_one("eq. 71"),
+              "v1": above_one("eq. 71"), "v2": Range(0.0, 1.0, True, True, "eq. 71"),
+              **{name: positive("eq. 71") for name in ("K1", "K2", "K3", "K4")},
+              "s0": Range(0.0, float("inf"), False, True, "Remark 12")}
 
     def __post_init__(self):
         check_open_interval("delta2", self.delta2, 0.0, math.exp(-1.0), "eq. 28")

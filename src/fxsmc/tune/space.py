@@ -5,8 +5,8 @@ describe the plant: the stability proof (Theorem 2) holds only if they bound the
 uncertainty and M^-1, so tuning them would buy speed or smoothness by breaking the
 assumptions the law rests on. They are refused.
 
-The default ranges lie inside the paper's admissible ranges (each law's validation gives the
-equation): exponents 0 < p < 1 (eq. 15), q > 1 (eq. 19), r > 1 (eq. 32); positive gains
+The admissible ranges are the laws' own (``Controller.ranges``, what each law validates, with its
+equation); the default search ranges below lie inside them: exponents 0 < p < 1 (eq. 15), q > 1 (eq. 19), r > 1 (eq. 32); positive gains
 K0, K1, K2, k (eqs. 25, 32, 34) on a log scale over two and a half decades around Table 1's
 values; the boundary layer s0 of eq. (67) from 1e-3 to 2 on a log scale (Table 1's 5e-3 is near the
 bottom; a sampled loop needs s0 of the order of T·λ_max(M^-1)·u, docs/tuning.md).
@@ -17,7 +17,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-INF = math.inf
+from ..controllers import CONTROLLERS
+from ..controllers.base import Range
 
 
 class Dim(NamedTuple):
@@ -28,63 +29,25 @@ class Dim(NamedTuple):
     log: bool = False
 
 
-class Domain(NamedTuple):
-    """The paper's admissible range of a gain: low <(=) value <(=) high, and where it is stated."""
-
-    low: float
-    high: float
-    low_open: bool
-    high_open: bool
-    where: str
-
-    def text(self, name: str) -> str:
-        lo = "" if self.low == -INF else f"{self.low:g} {'<' if self.low_open else '<='} "
-        hi = "" if self.high == INF else f" {'<' if self.high_open else '<='} {self.high:g}"
-        return f"{lo}{name}{hi} ({self.where})"
-
-    def contains(self, value: float) -> bool:
-        above = value > self.low if self.low_open else value >= self.low
-        below = value < self.high if self.high_open else value <= self.high
-        return above and below
-
-
-def _positive(where):
-    return Domain(0.0, INF, True, True, where)
-
-
-def _above_one(where):
-    return Domain(1.0, INF, True, True, where)
-
+#: the paper's admissible range of a gain: the law's own declaration (``Controller.ranges``)
+Domain = Range
 
 _FIXED_TIME = {
-    "p": (Domain(0.0, 1.0, True, True, "eq. 15"), Dim(0.1, 0.95)),
-    "q": (_above_one("eq. 19"), Dim(1.05, 3.0)),
-    "r": (_above_one("eq. 32"), Dim(1.05, 3.0)),
-    "k": (_positive("eq. 34"), Dim(0.05, 10.0, True)),
-    "K0": (_positive("eq. 32"), Dim(0.1, 30.0, True)),
-    "K1": (_positive("eq. 25"), Dim(0.1, 30.0, True)),
-    "K2": (_positive("eq. 25"), Dim(0.1, 30.0, True)),
-    "s0": (Domain(0.0, INF, False, True, "eq. 67"), Dim(1e-3, 2.0, True)),
+    "p": Dim(0.1, 0.95), "q": Dim(1.05, 3.0), "r": Dim(1.05, 3.0), "k": Dim(0.05, 10.0, True),
+    "K0": Dim(0.1, 30.0, True), "K1": Dim(0.1, 30.0, True), "K2": Dim(0.1, 30.0, True), "s0": Dim(1e-3, 2.0, True),
 }
-#: per law: gain -> (the paper's admissible range, the default search range)
+#: per law: gain -> the default search range (each inside the law's admissible range)
+SEARCH: dict[str, dict[str, Dim]] = {
+    "fcfsmc": {**_FIXED_TIME, "delta": Dim(0.01, 1.0, True)},
+    "fixed-tsmc": {**_FIXED_TIME, "delta1": Dim(0.01, 1.0, True)},
+    "sfsmc": {"delta2": Dim(0.01, 0.35), "beta": Dim(1.05, 3.0), "v1": Dim(1.05, 3.0), "v2": Dim(0.1, 0.95),
+              **{name: Dim(0.1, 30.0, True) for name in ("K1", "K2", "K3", "K4")}, "s0": Dim(1e-3, 2.0, True)},
+    "nftsmc": {"Gamma1": Dim(1.1, 4.0), "Gamma2": Dim(1.05, 1.95), "M1": Dim(0.1, 30.0, True),
+               "M2": Dim(0.1, 30.0, True), "s0": Dim(1e-3, 2.0, True)},
+}
+#: per law: gain -> (the paper's admissible range, from the law, and the default search range)
 SPACES: dict[str, dict[str, tuple[Domain, Dim]]] = {
-    "fcfsmc": {**_FIXED_TIME, "delta": (Domain(0.0, 1.0, True, False, "eq. 15"), Dim(0.01, 1.0, True))},
-    "fixed-tsmc": {**_FIXED_TIME, "delta1": (Domain(0.0, 1.0, True, False, "eq. 26"), Dim(0.01, 1.0, True))},
-    "sfsmc": {
-        "delta2": (Domain(0.0, math.exp(-1.0), True, True, "eq. 28"), Dim(0.01, 0.35)),
-        "beta": (_above_one("eq. 71"), Dim(1.05, 3.0)),
-        "v1": (_above_one("eq. 71"), Dim(1.05, 3.0)),
-        "v2": (Domain(0.0, 1.0, True, True, "eq. 71"), Dim(0.1, 0.95)),
-        **{name: (_positive("eq. 71"), Dim(0.1, 30.0, True)) for name in ("K1", "K2", "K3", "K4")},
-        "s0": (Domain(0.0, INF, False, True, "Remark 12"), Dim(1e-3, 2.0, True)),
-    },
-    "nftsmc": {
-        "Gamma1": (_above_one("eq. 72; also Gamma1 > Gamma2"), Dim(1.1, 4.0)),
-        "Gamma2": (Domain(1.0, 2.0, True, True, "eq. 72"), Dim(1.05, 1.95)),
-        "M1": (_positive("eq. 72"), Dim(0.1, 30.0, True)),
-        "M2": (_positive("eq. 72"), Dim(0.1, 30.0, True)),
-        "s0": (Domain(0.0, INF, False, True, "eq. 72"), Dim(1e-3, 2.0, True)),
-    },
+    law: {name: (CONTROLLERS[law].ranges[name], dim) for name, dim in dims.items()} for law, dims in SEARCH.items()
 }
 PLANT_BOUNDS = {
     "b0": "eqs. 37-40", "b1": "eqs. 37-40", "b2": "eqs. 37-40", "m1": "eq. 36", "m2": "eq. 36",
