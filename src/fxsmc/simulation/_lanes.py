@@ -27,6 +27,7 @@ import numpy as np
 from numba import njit, prange
 
 from .._jit import _cached
+from .._layout import Layout
 from .._kinds import (INTEGRATOR_EULER, STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK, STATUS_REFERENCE_NONFINITE,
                       STATUS_SINGULAR, STATUS_TORQUE_NONFINITE)
 from ..functions import _f_p_l, _fixed_tsm, _fixed_tsm_slope, _h_q, _s_p_l, _sig
@@ -37,6 +38,10 @@ from ..signals import signal_eval
 LANES = 8
 #: the arm parameters in the order _forward takes them
 ARM = ("l1", "l2", "m1", "m2", "I1", "I2", "g")
+#: the law's scalars as the lanes read them (:func:`law_vector` packs them; ``LW.p`` is a constant)
+LANE_LAW = Layout("fcfsm", "p", "q", "delta", "r", "l1", "l2", "l3", "gamma", "s0", "M0_scalar", "k", "b0", "b1", "b2",
+                  "half", "chord")
+LW = LANE_LAW.index
 
 
 def _lane(fn):
@@ -119,7 +124,7 @@ def _half_terms(e, de, fcfsm, delta, sl1, sl2, sl3, chord, K1, K2):
 def _law_half(nom, lp, G, q1, q2, w1, w2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2):
     """:func:`_law` at p = 0.5, q = 1.5: the same τ, with no exponent tested per lane."""
     e1, de1, e2, de2 = q1 - qd1, w1 - dqd1, q2 - qd2, w2 - dqd2
-    fcfsm, delta, sl1, sl2, sl3, chord = lp[0], lp[3], lp[5], lp[6], lp[7], lp[16]
+    fcfsm, delta, sl1, sl2, sl3, chord = lp[LW.fcfsm], lp[LW.delta], lp[LW.l1], lp[LW.l2], lp[LW.l3], lp[LW.chord]
     s1, v1 = _half_terms(e1, de1, fcfsm, delta, sl1, sl2, sl3, chord, G[2], G[4])
     s2, v2 = _half_terms(e2, de2, fcfsm, delta, sl1, sl2, sl3, chord, G[3], G[5])
     return _torque(nom, lp, G, q1, q2, w1, w2, ddqd1, ddqd2, s1, v1, s2, v2)
@@ -130,8 +135,8 @@ def _law(nom, lp, G, q1, q2, w1, w2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2):
     """τ of eqs. (30)-(35), (67) (or 70) for one lane, in the order of controllers.fcfsmc.
     ``nom``, ``lp``, ``G``: tuples of the nominal arm, the law's scalars (:func:`law_vector`) and
     the gains (K0, K1, K2 of joint 1 and 2, interleaved)."""
-    fcfsm, p, qq, delta = lp[0], lp[1], lp[2], lp[3]
-    sl1, sl2, sl3 = lp[5], lp[6], lp[7]
+    fcfsm, p, qq, delta = lp[LW.fcfsm], lp[LW.p], lp[LW.q], lp[LW.delta]
+    sl1, sl2, sl3 = lp[LW.l1], lp[LW.l2], lp[LW.l3]
     e1, de1, e2, de2 = q1 - qd1, w1 - dqd1, q2 - qd2, w2 - dqd2
     if fcfsm > 0.0:
         sp1, fp1 = _s_p_l(e1, p, delta, sl1, sl2, sl3), _f_p_l(e1, p, delta, sl1, sl2, sl3)
@@ -162,9 +167,9 @@ def _torque(nom, lp, G, q1, q2, w1, w2, ddqd1, ddqd2, s1, v1, s2_, v2):
     c12 = sincos(q1 + q2)[1]
     g01 = (m1 + m2) * grav * l1 * sincos(q1)[1] + m2 * grav * l2 * c12
     g02 = m2 * l2 * grav * c12
-    r = lp[4]
-    gamma, s0, m0s = lp[8], lp[9], lp[10]
-    kk, b0, b1, b2 = lp[11], lp[12], lp[13], lp[14]
+    r = lp[LW.r]
+    gamma, s0, m0s = lp[LW.gamma], lp[LW.s0], lp[LW.M0_scalar]
+    kk, b0, b1, b2 = lp[LW.k], lp[LW.b0], lp[LW.b1], lp[LW.b2]
     if m0s > 0.0:  # eq. (41)
         M00, M01, M10, M11 = m0s, 0.0, 0.0, m0s
     t01 = cq1 + g01
@@ -276,9 +281,9 @@ def _block(arm, first, runs_total, nom, lp, G, ref_kind, ref_par, dist_kind, dis
     dist = np.zeros((3, 2))
     tm1, tm2 = tau_max[0], tau_max[1]
     nomt = (nom[0], nom[1], nom[2], nom[3], nom[4], nom[5], nom[6])
-    lpt = (lp[0], lp[1], lp[2], lp[3], lp[4], lp[5], lp[6], lp[7], lp[8], lp[9], lp[10], lp[11], lp[12], lp[13], lp[14],
-           lp[15], lp[16])
-    half = lp[15] > 0.0
+    lpt = (lp[LW.fcfsm], lp[LW.p], lp[LW.q], lp[LW.delta], lp[LW.r], lp[LW.l1], lp[LW.l2], lp[LW.l3], lp[LW.gamma],
+           lp[LW.s0], lp[LW.M0_scalar], lp[LW.k], lp[LW.b0], lp[LW.b1], lp[LW.b2], lp[LW.half], lp[LW.chord])
+    half = lp[LW.half] > 0.0
     Gt = (G[0, 0], G[0, 1], G[1, 0], G[1, 1], G[2, 0], G[2, 1])
     to_control = 0
     for k in range(n_samples):
@@ -433,10 +438,10 @@ def run_lanes(arm, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max, 
 
 
 def law_vector(controller) -> np.ndarray:
-    """The law's scalars in the order :func:`_law` reads them, from its public values."""
+    """The law's scalars (:data:`LANE_LAW`) from its public values."""
     v = controller.parameter_values()
     half = v["p"] == 0.5 and v["q"] == 1.5
     chord = v["delta"] ** (v["p"] - 1.0)  # delta1^(p-1) of eq. (26), as functions._fixed_tsm computes it
-    return np.array([1.0 if v["surface"] == 1.0 else 0.0, v["p"], v["q"], v["delta"], v["r"], v["l1"], v["l2"],
-                     v["l3"], v["gamma"], v["s0"], v["M0_scalar"], v["k"], v["b0"], v["b1"], v["b2"],
-                     1.0 if half else 0.0, chord])
+    return LANE_LAW.pack(fcfsm=1.0 if v["surface"] == 1.0 else 0.0, p=v["p"], q=v["q"], delta=v["delta"], r=v["r"],
+                         l1=v["l1"], l2=v["l2"], l3=v["l3"], gamma=v["gamma"], s0=v["s0"], M0_scalar=v["M0_scalar"],
+                         k=v["k"], b0=v["b0"], b1=v["b1"], b2=v["b2"], half=1.0 if half else 0.0, chord=chord)
