@@ -178,5 +178,5 @@ def test_a_mujoco_scenario_takes_rk4_and_the_actuator():
     result = build(doc).run()
     assert result.info["engine"] == "mujoco" and result.info["actuator_delay"] == 1
     doc["simulation"]["integrator"] = "euler"
-    with pytest.raises(ParameterError, match=r"\[simulation\] integrator must be 'rk4' with engine 'mujoco'"):
+    with pytest.raises(ParameterError, match="engine 'mujoco' integrates with RK4.*remove integrator"):
         build(doc)

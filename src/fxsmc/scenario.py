@@ -327,7 +327,7 @@ class Scenario:
 
 
 #: the [simulation] keys the MuJoCo engine takes (it integrates with RK4 at dt, no sensor model)
-MUJOCO_KEYS = ("q0", "dq0", "t_final", "dt", "control_period", "torque_limit", "settling_threshold", "integrator")
+MUJOCO_KEYS = ("q0", "dq0", "t_final", "dt", "control_period", "torque_limit", "settling_threshold")
 
 
 def load(path: str | Path) -> Scenario:
@@ -466,9 +466,6 @@ def _run_settings(run, given: dict) -> dict:
 def _check_mujoco(plant, sim: dict, sensor) -> None:
     if plant.kind != PLANT_ROBOT:
         raise ScenarioError("[simulation] engine 'mujoco' needs [plant] model = 'robot' (MuJoCo reads the URDF)")
-    if sim.get("integrator", "rk4") != "rk4":
-        raise ScenarioError(f"[simulation] integrator must be 'rk4' with engine 'mujoco' (MuJoCo integrates with RK4 "
-                            f"at dt), got {sim['integrator']!r}")
     ignored = sorted(k for k in set(sim) - set(MUJOCO_KEYS) if not (k == "integrator" and sim[k] == "rk4"))
     if ignored or sensor is not None:
         raise ScenarioError(f"[simulation] engine 'mujoco' integrates with RK4 at dt (integrator 'rk4') and has no "
