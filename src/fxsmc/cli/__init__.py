@@ -12,7 +12,8 @@ A new command is a new module here and one line below.
 from __future__ import annotations
 
 try:
-    from . import bound, bounds, compare, export_c, report, reproduce, simulate, tune, verify  # noqa: F401  (they register)
+    from . import (bound, bounds, compare, excite, export_c, identify, report, reproduce, simulate,  # noqa: F401  (they register)
+                   tune, verify)
     from ._app import EXIT_INPUT, EXIT_INTERNAL, EXIT_RUN, app, console, fail, guarded, say
 except KeyboardInterrupt:  # Ctrl-C while the command line starts (before any guard): no traceback
     import sys
