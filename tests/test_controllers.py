@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from fxsmc import FCFSMC, NFTSMC, SFSMC, FixedTSMC, PDGravity, functions as F
+from fxsmc import UserPlant
 from fxsmc._validation import ParameterError
+from fxsmc.plugins import plant_kernel
 from fxsmc.surfaces import fcfsm_surface, fixed_tsm_surface, nftsm_surface
 
 
@@ -150,3 +152,63 @@ def test_diagonal_gains_are_used_per_joint(rng, nominal):
         assert c.compute(0.0, q, dq, qd, dqd, ddqd).s == pytest.approx(s)
     with pytest.raises(ParameterError):
         FCFSMC(K2=np.array([[1.0, 0.5], [0.5, 1.0]]))
+
+
+def test_pd_gravity_defaults_are_per_joint_on_any_arm():
+    """Section 5's diagonals on two joints; Section 5's first-joint gains on every joint of another
+    arm (a 7-joint compare used to fail on the 2-entry defaults); a wrong length given is refused."""
+    two = PDGravity()
+    assert two.gain_values()["kp"].tolist() == [200.0, 200.0] and two.gain_values()["kd"].tolist() == [100.0, 80.0]
+    seven = PDGravity(model=_seven_joint_model())
+    assert seven.gain_values()["kp"].tolist() == [200.0] * 7 and seven.gain_values()["kd"].tolist() == [100.0] * 7
+    with pytest.raises(ParameterError, match="kp"):
+        PDGravity(kp=(200.0, 200.0), model=_seven_joint_model())
+
+
+@plant_kernel
+def _unit_terms(par, q, dq, M, cq, g, work):
+    for i in range(q.shape[0]):
+        for j in range(q.shape[0]):
+            M[i, j] = 1.0 if i == j else 0.0
+        cq[i] = 0.0
+        g[i] = 0.0
+
+
+def _seven_joint_model():
+    return UserPlant(_unit_terms, n=7)
+
+
+def _range_cases():
+    from fxsmc.controllers import CONTROLLERS
+
+    for law, cls in CONTROLLERS.items():
+        for name, rng in cls.ranges.items():
+            yield pytest.param(cls, name, rng, id=f"{law}-{name}")
+
+
+@pytest.mark.parametrize("cls, name, rng", list(_range_cases()))
+def test_declared_ranges_are_what_the_law_validates(cls, name, rng):
+    """Each law's ``ranges`` (read by the tuner) against its constructor: the default lies inside,
+    a value at an open bound or beyond a bound is refused with a message naming the parameter."""
+    default = getattr(cls(), name)
+    assert np.all([rng.contains(float(v)) for v in np.ravel(default)])
+    outside = []
+    for bound, is_open, step in ((rng.low, rng.low_open, -1.0), (rng.high, rng.high_open, 1.0)):
+        if np.isfinite(bound):
+            outside.append(bound + step * max(1e-3, 1e-3 * abs(bound)))
+            if is_open:
+                outside.append(bound)
+    assert outside
+    for value in outside:
+        with pytest.raises(ParameterError, match=name):
+            cls(**{name: value})
+
+
+def test_the_tuner_reads_the_laws_ranges():
+    from fxsmc.controllers import CONTROLLERS
+    from fxsmc.tune.space import SPACES
+
+    for law, gains in SPACES.items():
+        for name, (domain, dim) in gains.items():
+            assert domain is CONTROLLERS[law].ranges[name]
+            assert domain.contains(dim.low) and domain.contains(dim.high), (law, name)

@@ -23,8 +23,9 @@ _EXPORTS = {
     "Metrics": ".metrics",
     "Plant": ".plants", "TwoLinkArm": ".plants", "UserPlant": ".plants",
     "constant_reference": ".references", "experiment_reference": ".references", "paper_reference": ".references",
-    "BatchResult": ".simulation", "Sensor": ".simulation", "SimulationDiverged": ".simulation",
-    "SimulationResult": ".simulation", "simulate": ".simulation", "simulate_batch": ".simulation",
+    "BatchResult": ".simulation", "Sensor": ".simulation", "Actuator": ".simulation",
+    "SimulationDiverged": ".simulation", "SimulationResult": ".simulation", "simulate": ".simulation",
+    "simulate_batch": ".simulation",
 }
 
 __all__ = [
@@ -32,7 +33,8 @@ __all__ = [
     "TwoLinkArm", "Plant", "UserPlant", "ParameterError",
     "paper_reference", "experiment_reference", "constant_reference",
     "paper_disturbance", "no_disturbance",
-    "simulate", "simulate_batch", "BatchResult", "SimulationResult", "SimulationDiverged", "Sensor", "Metrics",
+    "simulate", "simulate_batch", "BatchResult", "SimulationResult", "SimulationDiverged", "Sensor", "Actuator",
+    "Metrics",
     "settling_time_bound", "SettlingTimeBound",
 ]
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from .._validation import check_half_open
 from ..paper import TABLE1
+from .base import Range
 from .fcfsmc import FIXED_TSM_SURFACE, FixedTimeSMC
 
 
@@ -31,6 +32,7 @@ class FixedTSMC(FixedTimeSMC):
     include_b1: bool = False
 
     name = "fixed-tsmc"
+    ranges = {**FixedTimeSMC.ranges, "delta1": Range(0.0, 1.0, True, False, "eq. 26")}
 
     def __post_init__(self):
         self._validate("eq. 26")
@@ -39,6 +41,14 @@ class FixedTSMC(FixedTimeSMC):
     def parameter_values(self) -> dict[str, float]:
         b1 = self.b1 if self.include_b1 else 0.0
         return self._values(FIXED_TSM_SURFACE, self.delta1, b1, (0.0, 0.0, 0.0))
+
+    def c_surface(self) -> tuple[dict, str, str]:
+        """For the C of the law: s1^p (eq. 26) and its slope in the surface (27); b1 only with
+        ``include_b1``."""
+        surface = ("        const real sp = fx_fixed_tsm(e, c_p, c_delta1, c_chord);  /* eq. (26) */\n"
+                   "        const real fp = fx_fixed_tsm_slope(e, c_p, c_delta1, c_chord);\n")
+        b1 = self.b1 if self.include_b1 else 0.0
+        return dict(delta1=self.delta1, chord=self.delta1 ** (self.p - 1.0), b1=b1), surface, "eq. (27)"
 
 
 __all__ = ["FixedTSMC"]

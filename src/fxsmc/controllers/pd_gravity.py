@@ -40,9 +40,33 @@ def pd_gravity_law(par, gains, state, t, x, M0, out, W):
     return STATUS_OK
 
 
+def pd_gravity_c(c, t) -> tuple[str, str]:
+    """PD + gravity, eq. (75): tau = G0(q) - kp e - kd de (stabilising) or + (as printed)."""
+    from ..export import laws_c as C  # the shared C helpers (export imports the laws, not the reverse)
+
+    sign = -1.0 if c.sign == "stabilising" else 1.0
+    consts = C.consts(t, {"sign": sign}, {"kp": C.diag(c, "kp"), "kd": C.diag(c, "kd")})
+    body = f"""{C.SIGNATURE}
+{{
+    real g0[N];
+    int i;
+    (void)ddqd;
+    nom_gravity(q, g0);
+    for (i = 0; i < N; ++i) {{
+        const real e = q[i] - qd[i];
+        const real de = dq[i] - dqd[i];
+        tau[i] = g0[i] + c_sign * (c_kp[i] * e + c_kd[i] * de);  /* eq. (75) */
+    }}
+}}
+"""
+    return consts, body
+
+
 @dataclass(frozen=True)
 class PDGravity(Controller):
-    """PD + gravity, eq. (75). Defaults: Section 5, k_p = diag(200, 200), k_d = diag(100, 80).
+    """PD + gravity, eq. (75). Defaults: Section 5, k_p = diag(200, 200), k_d = diag(100, 80) on
+    its two joints; on an arm with another number of joints (a robot), every joint takes Section
+    5's first-joint gains, k_p = 200, k_d = 100 (the paper gives no others).
 
     Parameters
     ----------
@@ -58,10 +82,14 @@ class PDGravity(Controller):
 
     name = "pd-gravity"
     kernel = pd_gravity_law
+    c_law = pd_gravity_c
     parameters = PARAMETERS
     gain_rows = GAINS
 
     def __post_init__(self):
+        for name, default in (("kp", EXPERIMENT["pd_kp"]), ("kd", EXPERIMENT["pd_kd"])):
+            if getattr(self, name) is default and self.n != len(default):  # not given: per joint
+                object.__setattr__(self, name, float(default[0]))
         self._gain("kp", "eq. 75")
         self._gain("kd", "eq. 75")
         check_choice("sign", self.sign, ("stabilising", "printed"), "eq. 75, docs/paper-notes.md item 3")
