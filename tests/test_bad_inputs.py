@@ -280,8 +280,10 @@ def test_reproduce_and_bound_inputs(tmp_path):
 
 #: parameters whose docstrings live in files this test does not own yet; the list may only shrink
 KNOWN_UNDOCUMENTED: dict[str, set] = {}
-GUARDED = ["simulate", "simulate_batch", "Sensor", "FCFSMC", "FixedTSMC", "SFSMC", "NFTSMC", "PDGravity", "TwoLinkArm",
-           "UserPlant"]
+#: what a user calls with parameters: every public name but the errors and the result types it returns
+RESULTS = {"BatchResult", "SimulationResult", "Metrics", "SettlingTimeBound"}
+GUARDED = [n for n in fxsmc.__all__ if n not in RESULTS
+           and not (inspect.isclass(getattr(fxsmc, n)) and issubclass(getattr(fxsmc, n), BaseException))]
 
 
 @pytest.mark.parametrize("name", GUARDED)

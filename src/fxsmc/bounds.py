@@ -36,7 +36,12 @@ def settling_time_bound(n: int = 2, *, k: float = TABLE1["k"], K0=TABLE1["K0"], 
                         r: float = TABLE1["r"], p: float = TABLE1["p"], q: float = TABLE1["q"], m1: float = TABLE1["m1"],
                         m2: float = TABLE1["m2"]) -> SettlingTimeBound:
     """Theorem 2's bound for an n-joint arm (defaults: Table 1). Gains are scalars or diagonals;
-    only their smallest eigenvalue enters."""
+    only their smallest eigenvalue enters.
+
+    n : number of joints. k, K0, r : the reaching law's gains and exponent (eqs. 31, 45).
+    K1, K2, p, q : the sliding surface's gains and exponents (eqs. 25, 46). m1, m2 : the bounds
+    m1 I <= M0 M^-1 <= m2 I of eq. (36).
+    """
     if not (isinstance(n, (int, np.integer)) and n >= 1):
         raise ParameterError(f"n must be a positive integer (eq. 45), got {n!r}")
     check_greater("k", k, 0.0, "eq. 45")

@@ -21,6 +21,7 @@ PAPER_DISTURBANCE_FREQUENCIES = dict(DISTURBANCE_FREQUENCIES)
 
 
 def no_disturbance(n: int = 2) -> ZeroSignal:
+    """τ_d = 0 on each of the n joints."""
     return ZeroSignal(n)
 
 

@@ -45,7 +45,7 @@ def experiment_reference() -> SeriesSignal:
 
 
 def constant_reference(q_d) -> SeriesSignal:
-    """A set point."""
+    """A set point: q_d (one value per joint, rad), held for all t."""
     return SeriesSignal(offset=tuple(float(v) for v in q_d))
 
 
