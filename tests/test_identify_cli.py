@@ -151,6 +151,11 @@ dt = 1e-3
         Mu, hu, gu = plant.nominal().terms(qr, vr)
         assert np.linalg.norm(g0 - g) < 0.05 * np.linalg.norm(gu - g)
         assert np.linalg.norm(M0 - M) < 0.1 * np.linalg.norm(Mu - M)
+    # the short form, the URDF alone: the friction comes from the identify.json of its set
+    (tmp_path / "short.toml").write_text(text.replace(', identify = "id/identify.json"', ""))
+    short = load(tmp_path / "short.toml").controller.model
+    assert np.array_equal(short.friction_viscous, nominal.friction_viscous)
+    assert np.array_equal(short.friction_coulomb, nominal.friction_coulomb)
     (tmp_path / "bad.toml").write_text(text.replace('identify = "id/identify.json"', 'identify = "id/none.json"'))
     with pytest.raises(ScenarioError, match=r"\[plant.nominal\] identify: file not found"):
         load(tmp_path / "bad.toml")

@@ -35,10 +35,13 @@ from .solve import parameter_structure
 def identification_of(scenario) -> Path | None:
     """The identify.json a scenario's ``[plant] nominal`` names, or None."""
     nominal = scenario.document.get("plant", {}).get("nominal")
-    if not isinstance(nominal, dict) or "identify" not in nominal:
+    if not isinstance(nominal, dict) or not isinstance(nominal.get("identify", nominal.get("urdf")), str):
         return None
-    path = Path(nominal["identify"])
-    return path if path.is_absolute() else Path(scenario.base_dir) / path
+    from .nominal import resolve, sibling_summary
+
+    if "identify" not in nominal:
+        return sibling_summary(nominal, resolve(scenario.base_dir, nominal["urdf"]))
+    return resolve(scenario.base_dir, nominal["identify"])
 
 
 def data_bounds(plant, nominal, summary: dict, reference, *, t0: float = 0.0, t_final: float = 5.0,

@@ -32,6 +32,16 @@ def read_summary(path: Path) -> dict:
     return data
 
 
+def sibling_summary(data: dict, urdf: Path) -> Path | None:
+    """The identify.json beside an identified URDF, when the table names neither it nor any
+    friction: ``nominal = { urdf = "ident/identified.urdf" }`` then takes the identified friction
+    too (an URDF has no place for it)."""
+    if "identify" in data or any(k.startswith("friction_") for k in data):
+        return None
+    path = urdf.parent / "identify.json"
+    return path if path.is_file() else None
+
+
 def identified_nominal(data: dict, true, base_dir: Path):
     """The nominal RobotArm of the ``[plant] nominal`` table ``data`` for the true plant ``true``."""
     from ..plants.robot import RobotArm
@@ -42,6 +52,9 @@ def identified_nominal(data: dict, true, base_dir: Path):
     if not urdf.is_file():
         raise ParameterError(f"[plant.nominal] urdf file not found: {urdf}")
     friction = {k: data[k] for k in ("friction_viscous", "friction_coulomb", "friction_smoothing") if k in data}
+    beside = sibling_summary(data, urdf)
+    if beside is not None:  # the set fxsmc identify wrote: the URDF's friction is in its identify.json
+        data = {**data, "identify": str(beside)}
     if "identify" in data:
         summary = read_summary(resolve(base_dir, data["identify"]))
         if friction:
