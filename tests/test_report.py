@@ -239,3 +239,21 @@ def test_identify_report_shows_the_identification_read_back_from_its_json(tmp_pa
     assert {f"friction/{i}/viscous" for i in range(3)} <= cells
     assert {f"base_parameters/std/{k}" for k in range(len(data["base_parameters"]["names"]))} <= cells
     assert not any(p.startswith("base_parameters/covariance") for p in cells)  # a matrix stays in the file
+
+
+def test_a_set_of_json_lists_is_reported(tmp_path):
+    """fxsmc reproduce writes table3.json as a list of rows: its report lists every row's numbers
+    (the main job's set), while a JSON that is neither an object nor a list is refused by name."""
+    from fxsmc._io import output_set, write_json
+
+    rows = [{"row": "FCFSMC", "settling_time_1": 1.048, "settling_time_2": 0.887}, {"row": "NFTSMC", "settling_time_1": 2.5}]
+    with output_set(tmp_path / "out", keep_others=True) as tmp:
+        write_json(tmp / "table3.json", rows)
+        write_report(tmp)
+    page = parse(tmp_path / "out" / REPORT)
+    assert {("table3.json", "0/settling_time_1"), ("table3.json", "1/settling_time_1")} <= {(s, p) for s, p, _ in page.cells}
+    (tmp_path / "out" / "table3.json").write_text("3.5")
+    from fxsmc import ParameterError
+
+    with pytest.raises(ParameterError, match="table3.json"):
+        rebuild(tmp_path / "out")

@@ -42,17 +42,17 @@ class Folder:
         return sorted({e.name for p in self.paths if p.is_dir() for e in p.iterdir()
                        if e.is_file() and e.name.endswith(suffix)})
 
-    def json(self, name: str) -> dict:
-        """The JSON object in file ``name``; a file that is not one is a bad input, named."""
+    def json(self, name: str) -> dict | list:
+        """The JSON object or list in file ``name``; a file that is neither is a bad input, named."""
         if name not in self._json:
             path = self.file(name)
             try:
                 data = json.loads(path.read_text(encoding="utf-8"))
             except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
                 raise ParameterError(f"{path}: cannot be read as JSON ({exc}); rerun the command that wrote the set") from None
-            if not isinstance(data, dict):
-                raise ParameterError(f"{path}: holds a JSON {type(data).__name__}, not the object fxsmc writes; "
-                                     "rerun the command that wrote the set")
+            if not isinstance(data, (dict, list)):  # table3.json is a list of rows; a bare number is no set's
+                raise ParameterError(f"{path}: holds a JSON {type(data).__name__}, not the object or list fxsmc "
+                                     "writes; rerun the command that wrote the set")
             self._json[name] = data
         return self._json[name]
 
