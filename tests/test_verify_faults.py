@@ -20,22 +20,9 @@ from fxsmc._io import OutputError
 from fxsmc.cli import app
 from fxsmc.verify import VerifyError, verify
 from fxsmc.verify.sweep import journal_path
+from test_verify import SCENARIO
 
-FAST = """
-[controller]
-type = "fcfsmc"
-[simulation]
-t_final = 0.6
-dt = 5e-4
-integrator = "rk4"
-settling_threshold = 1e-2
-[verify]
-starts = 48
-seed = 3
-q0 = [[-2.0, 2.0], [0.5, 2.5]]
-dq0 = [[-1.0, 1.0], [-2.0, 0.0]]
-chunk = 10
-"""
+FAST = SCENARIO  # the small sweep of test_verify.py
 #: long enough (about 10 s on one thread) for a second run to meet the first
 SLOW = FAST.replace("dt = 5e-4", "dt = 1e-5").replace("starts = 48", "starts = 160")
 
