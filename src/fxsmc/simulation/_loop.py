@@ -39,9 +39,10 @@ from ..plants._dispatch import plant_forward, plant_terms
 from ..plugins import IN, OUT
 from ..signals import signal_eval
 from ._noise import CHANNEL_DQ, CHANNEL_Q, CHANNEL_TAU, draw
+from ._stages import explicit_step
 from ._system import HELD, RECORD, STATE
-from .tableaus import (DOPRI5_A, DOPRI5_C, DOPRI5_D, DOPRI5_E, EULER_B, EULER_B_DENOMINATOR, RK4_A, RK4_B,  # noqa: F401
-                       RK4_B_DENOMINATOR, RK4_C, RK4_STAGES)
+from .tableaus import (DOPRI5_A, DOPRI5_C, DOPRI5_D, DOPRI5_E, EULER_B, EULER_B_DENOMINATOR, RK4_A, RK4_B,
+                       RK4_B_DENOMINATOR, RK4_C)
 
 HD = HELD.index
 RC = RECORD.index
@@ -88,6 +89,13 @@ def _control(sys_, t, ws):
     return STATUS_OK
 
 
+@kernel
+def _noise_draw(key, j, channel, i, n):
+    """:func:`._noise.draw` as a call, not inlined: inlined, the draws' code (not run when the noise
+    is off) sat in the loop's hot path and slowed it."""
+    return draw(key, j, channel, i, n)
+
+
 @inline_kernel
 def _measure(cfg, key, k, j, q, dq, ws):
     """Encoder (position noise, then quantisation) and velocity (measured with its noise, or by
@@ -98,11 +106,11 @@ def _measure(cfg, key, k, j, q, dq, ws):
     quantum = cfg.quantum
     sigma_q, sigma_dq = cfg.noise_q, cfg.noise_dq
     for i in range(n):
-        qi = q[i] + sigma_q * draw(key, j, CHANNEL_Q, i, n) if sigma_q > 0.0 else q[i]
+        qi = q[i] + sigma_q * _noise_draw(key, j, CHANNEL_Q, i, n) if sigma_q > 0.0 else q[i]
         qm[i] = quantum * math.floor(qi / quantum + 0.5) if quantum > 0.0 else qi
     if cfg.velocity == VELOCITY_TRUE:
         for i in range(n):
-            dqm[i] = dq[i] + sigma_dq * draw(key, j, CHANNEL_DQ, i, n) if sigma_dq > 0.0 else dq[i]
+            dqm[i] = dq[i] + sigma_dq * _noise_draw(key, j, CHANNEL_DQ, i, n) if sigma_dq > 0.0 else dq[i]
         return
     period = cfg.dt * cfg.ctrl_every
     alpha = cfg.velocity_alpha
@@ -137,7 +145,7 @@ def _actuate(cfg, key, j, ws):
             held[HD.tau_in, i] = line[arrived, i] if j >= d else 0.0
     if sigma > 0.0:
         for i in range(n):
-            held[HD.tau_in, i] += sigma * draw(key, j, CHANNEL_TAU, i, n)
+            held[HD.tau_in, i] += sigma * _noise_draw(key, j, CHANNEL_TAU, i, n)
 
 
 @kernel
@@ -170,17 +178,33 @@ def _check_state(x, limit):
 
 
 @inline_kernel
-def _stage_slopes(sys_, t, xs, tau_in, lag, k_out, ws):
-    """Slopes of the state xs (rows q, q̇[, τ_a]) under the held actuator input: q̇, q̈ and, with a
-    torque loop, 2πf (τ_in − τ_a) (its input held like the command). False if M(q) is singular."""
+def _slopes_ideal(sys_, t, xs, tau_in, lag, k_out, ws):
+    """Slopes q̇, q̈ of the state xs (rows q, q̇) under the held actuator input (no torque loop).
+    False if M(q) is singular."""
     n = xs.shape[1]
     for i in range(n):
         k_out[ST.q, i] = xs[ST.dq, i]
-    if xs.shape[0] > ST.tau_a:
-        for i in range(n):
-            k_out[ST.tau_a, i] = lag * (tau_in[i] - xs[ST.tau_a, i])
-        return _accel(sys_, t, xs[ST.q], xs[ST.dq], xs[ST.tau_a], k_out[ST.dq], ws)
     return _accel(sys_, t, xs[ST.q], xs[ST.dq], tau_in, k_out[ST.dq], ws)
+
+
+@inline_kernel
+def _slopes_torque_loop(sys_, t, xs, tau_in, lag, k_out, ws):
+    """Slopes q̇, q̈, 2πf (τ_in − τ_a) of the state xs (rows q, q̇, τ_a) with a torque loop, its
+    input held like the command. False if M(q) is singular."""
+    n = xs.shape[1]
+    for i in range(n):
+        k_out[ST.q, i] = xs[ST.dq, i]
+        k_out[ST.tau_a, i] = lag * (tau_in[i] - xs[ST.tau_a, i])
+    return _accel(sys_, t, xs[ST.q], xs[ST.dq], xs[ST.tau_a], k_out[ST.dq], ws)
+
+
+@inline_kernel
+def _stage_slopes(sys_, t, xs, tau_in, lag, k_out, ws):
+    """Slopes of the state xs (rows q, q̇[, τ_a]): :func:`_slopes_torque_loop` when xs has the
+    torque loop's row, else :func:`_slopes_ideal`."""
+    if xs.shape[0] > ST.tau_a:
+        return _slopes_torque_loop(sys_, t, xs, tau_in, lag, k_out, ws)
+    return _slopes_ideal(sys_, t, xs, tau_in, lag, k_out, ws)
 
 
 @inline_kernel
@@ -201,35 +225,11 @@ def _step_euler(sys_, t, dt, x, tau_in, lag, ws):
     return True
 
 
-@inline_kernel
-def _step_rk4(sys_, t, dt, x, tau_in, lag, ws):
-    """One step of the explicit method of :data:`.tableaus.RK4_C`, ``RK4_A``, ``RK4_B`` over every
-    row of x, with the actuator input held."""
-    rows, n = x.shape[0], x.shape[1]
-    K, xs = ws.K, ws.stage[:rows]
-    for s in range(RK4_STAGES):
-        if s == 0:
-            if not _stage_slopes(sys_, t, x, tau_in, lag, K[0, :rows], ws):
-                return False
-            continue
-        for a in range(rows):
-            for i in range(n):
-                acc = x[a, i]
-                for m in range(s):
-                    c = RK4_A[s, m]
-                    if c != 0.0:
-                        acc += (c * dt) * K[m, a, i]
-                xs[a, i] = acc
-        if not _stage_slopes(sys_, t + RK4_C[s] * dt, xs, tau_in, lag, K[s, :rows], ws):
-            return False
-    h = dt / RK4_B_DENOMINATOR
-    for a in range(rows):
-        for i in range(n):
-            acc = RK4_B[0] * K[0, a, i]
-            for m in range(1, RK4_STAGES):
-                acc += RK4_B[m] * K[m, a, i]
-            x[a, i] += h * acc
-    return True
+# RK4 over the rows q, q̇ (inlined: the hot path) and over q, q̇, τ_a with a torque loop (a call),
+# each generated from the tableau with the rows a constant (see ._stages for why)
+_step_rk4 = explicit_step("_step_rk4", RK4_C, RK4_A, RK4_B, RK4_B_DENOMINATOR, rows=2, slopes=_slopes_ideal)
+_step_rk4_torque_loop = explicit_step("_step_rk4_torque_loop", RK4_C, RK4_A, RK4_B, RK4_B_DENOMINATOR,
+                                      rows=STATE.size, slopes=_slopes_torque_loop, inline=False)
 
 
 @kernel
@@ -248,6 +248,7 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
     method = cfg.integrator
     threshold = cfg.threshold
     lag = cfg.lag_rate
+    torque_loop = x.shape[0] > ST.tau_a
     tau_max = sys_.tau_max
     q, dq = x[ST.q], x[ST.dq]
     e = ws.tmp[0]
@@ -281,6 +282,8 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
             return STATUS_OK, k + 1
         if method == INTEGRATOR_EULER:
             ok = _step_euler(sys_, t, dt, x, tau_in, lag, ws)
+        elif torque_loop:
+            ok = _step_rk4_torque_loop(sys_, t, dt, x, tau_in, lag, ws)
         else:
             ok = _step_rk4(sys_, t, dt, x, tau_in, lag, ws)
         if not ok:
