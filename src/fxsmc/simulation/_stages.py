@@ -39,22 +39,19 @@ def step_source(name: str, C: np.ndarray, A: np.ndarray, B: np.ndarray, B_denomi
         "        return False",
     ]
     for s in range(1, stages):
-        terms = "".join(f" + ({_literal(A[s, m])} * dt) * K[{m}, a, i]" for m in range(s) if A[s, m] != 0.0)
+        lines.append("    for i in range(n):")
+        for a in range(rows):
+            terms = "".join(f" + ({_literal(A[s, m])} * dt) * K[{m}, {a}, i]" for m in range(s) if A[s, m] != 0.0)
+            lines.append(f"        xs[{a}, i] = x[{a}, i]{terms}")
         lines += [
-            f"    for a in range({rows}):",
-            "        for i in range(n):",
-            f"            xs[a, i] = x[a, i]{terms}",
             f"    if not slopes(sys_, t + {_literal(C[s])} * dt, xs, tau_in, lag, K[{s}], ws):",
             "        return False",
         ]
-    weighted = " + ".join(f"{_literal(B[m])} * K[{m}, a, i]" for m in range(stages))
-    lines += [
-        f"    h = dt / {_literal(B_denominator)}",
-        f"    for a in range({rows}):",
-        "        for i in range(n):",
-        f"            x[a, i] += h * ({weighted})",
-        "    return True",
-    ]
+    lines += [f"    h = dt / {_literal(B_denominator)}", "    for i in range(n):"]
+    for a in range(rows):
+        weighted = " + ".join(f"{_literal(B[m])} * K[{m}, {a}, i]" for m in range(stages))
+        lines.append(f"        x[{a}, i] += h * ({weighted})")
+    lines.append("    return True")
     return "\n".join(lines) + "\n"
 
 
