@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from .._jit import inline_kernel, kernel
 from .._kinds import (INTEGRATOR_EULER, SIGNAL_ZERO, STATUS_LAW_FAILED, STATUS_LIMIT, STATUS_MAX_STEPS,
@@ -207,22 +208,32 @@ def _stage_slopes(sys_, t, xs, tau_in, lag, k_out, ws):
     return _slopes_ideal(sys_, t, xs, tau_in, lag, k_out, ws)
 
 
-@inline_kernel
-def _step_euler(sys_, t, dt, x, tau_in, lag, ws):
-    """Semi-implicit Euler (:data:`.tableaus.EULER_B`): velocity first, then the position with the
-    new velocity; the torque loop's state explicitly."""
-    n = x.shape[1]
-    K = ws.K[0]
-    if not _stage_slopes(sys_, t, x, tau_in, lag, K, ws):
-        return False
-    h = dt * (EULER_B[0] / EULER_B_DENOMINATOR)
-    for i in range(n):
-        x[ST.dq, i] += h * K[ST.dq, i]
-        x[ST.q, i] += h * x[ST.dq, i]
-    for a in range(ST.tau_a, x.shape[0]):
+def _semi_implicit_euler(slopes, rows, inline):
+    """Semi-implicit Euler (:data:`.tableaus.EULER_B`) over ``rows`` state rows with the right-hand
+    side ``slopes``: velocity first, then the position with the new velocity; the torque loop's
+    state explicitly. One per right-hand side, so that without a torque loop the step has no τ_a
+    row and no branch on it (as for RK4, ._stages)."""
+
+    def step(sys_, t, dt, x, tau_in, lag, ws):
+        n = x.shape[1]
+        K = ws.K[0]
+        if not slopes(sys_, t, x, tau_in, lag, K, ws):
+            return False
+        h = dt * (EULER_B[0] / EULER_B_DENOMINATOR)
         for i in range(n):
-            x[a, i] += h * K[a, i]
-    return True
+            x[ST.dq, i] += h * K[ST.dq, i]
+            x[ST.q, i] += h * x[ST.dq, i]
+        for a in range(ST.tau_a, rows):
+            for i in range(n):
+                x[a, i] += h * K[a, i]
+        return True
+
+    # compiled into, and cached with, run_fixed
+    return njit(_nrt=False, inline="always")(step) if inline else njit(_nrt=False, nogil=True)(step)
+
+
+_step_euler = _semi_implicit_euler(_slopes_ideal, 2, inline=True)
+_step_euler_torque_loop = _semi_implicit_euler(_slopes_torque_loop, STATE.size, inline=False)
 
 
 # RK4 over the rows q, q̇ (inlined: the hot path) and over q, q̇, τ_a with a torque loop (a call),
@@ -280,10 +291,13 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
         to_keep -= 1
         if k == n_steps:
             return STATUS_OK, k + 1
-        if method == INTEGRATOR_EULER:
+        if torque_loop:
+            if method == INTEGRATOR_EULER:
+                ok = _step_euler_torque_loop(sys_, t, dt, x, tau_in, lag, ws)
+            else:
+                ok = _step_rk4_torque_loop(sys_, t, dt, x, tau_in, lag, ws)
+        elif method == INTEGRATOR_EULER:
             ok = _step_euler(sys_, t, dt, x, tau_in, lag, ws)
-        elif torque_loop:
-            ok = _step_rk4_torque_loop(sys_, t, dt, x, tau_in, lag, ws)
         else:
             ok = _step_rk4(sys_, t, dt, x, tau_in, lag, ws)
         if not ok:
