@@ -96,3 +96,57 @@ def test_fixed_step_tableaus_satisfy_their_order_conditions(name, c, A, b, order
     for k in range(1, order + 1):
         assert np.abs(conditions[k]).max() < 1e-15, f"{name} fails order {k}"
     assert np.abs(conditions[order + 1]).max() > 1e-3
+
+
+_FIXED_WITH_DENOMINATOR = (("euler", tableaus.EULER_C, tableaus.EULER_A, tableaus.EULER_B, tableaus.EULER_B_DENOMINATOR),
+                           ("rk4", tableaus.RK4_C, tableaus.RK4_A, tableaus.RK4_B, tableaus.RK4_B_DENOMINATOR))
+
+
+@pytest.mark.parametrize("name, c, A, B, den", _FIXED_WITH_DENOMINATOR, ids=[row[0] for row in _FIXED_WITH_DENOMINATOR])
+@pytest.mark.parametrize("rows", [2, 3])
+def test_generated_step_is_bitwise_the_loop_over_its_tableau(name, c, A, B, den, rows, rng):
+    """The loop's RK step is source generated from the tableau (simulation/_stages.py): run as plain
+    Python on a nonlinear right-hand side, it gives bitwise what a loop over the tableau's arrays
+    gives (the same coefficients, stage times and order of operations), over 2 or 3 state rows."""
+    from types import SimpleNamespace
+
+    from fxsmc.simulation._stages import step_source
+
+    n, stages = 3, len(c)
+
+    def slopes(sys_, t, xs, tau_in, lag, k_out, ws):  # any smooth field of (t, x) with coupled rows
+        for a in range(rows):
+            for i in range(n):
+                k_out[a, i] = np.sin(xs[(a + 1) % rows, i] * (1.0 + t)) - 0.3 * xs[a, (i + 1) % n] + tau_in[i]
+        return True
+
+    namespace = {"slopes": slopes}
+    exec(step_source("step", c, A, B, den, rows), namespace)
+    x0, tau_in, t, dt = rng.uniform(-2, 2, (rows, n)), rng.uniform(-1, 1, n), 0.3, 1e-2
+
+    x = x0.copy()
+    ws = SimpleNamespace(K=np.zeros((stages, rows, n)), stage=np.zeros((rows, n)))
+    assert namespace["step"](None, t, dt, x, tau_in, 0.0, ws)
+
+    K, xs, ref = np.zeros((stages, rows, n)), np.zeros((rows, n)), x0.copy()
+    for s in range(stages):
+        if s == 0:
+            slopes(None, t, ref, tau_in, 0.0, K[0], None)
+            continue
+        for a in range(rows):
+            for i in range(n):
+                acc = ref[a, i]
+                for m in range(s):
+                    if A[s, m] != 0.0:
+                        acc += (A[s, m] * dt) * K[m, a, i]
+                xs[a, i] = acc
+        slopes(None, t + c[s] * dt, xs, tau_in, 0.0, K[s], None)
+    h = dt / den
+    for a in range(rows):
+        for i in range(n):
+            acc = B[0] * K[0, a, i]
+            for m in range(1, stages):
+                acc += B[m] * K[m, a, i]
+            ref[a, i] += h * acc
+    assert x.tobytes() == ref.tobytes()
+    assert not np.array_equal(x, x0)

@@ -1,13 +1,15 @@
 """The explicit Runge-Kutta methods of the loop, as data (Butcher tableaus).
 
-The fixed-step loop (:func:`._loop.run_fixed`) and the adaptive one (:func:`._loop.run_dopri5`)
-run their stages from these arrays; no method is unrolled by hand. ``tests/test_numerics.py``
+The fixed-step loop (:func:`._loop.run_fixed`) runs a step generated from these arrays
+(:mod:`._stages`), the adaptive one (:func:`._loop.run_dopri5`) its stages from them; no method
+is unrolled by hand. ``tests/test_numerics.py``
 checks every tableau against the order conditions of its order.
 
 Layout: ``C[s]`` the node of stage s, ``A[s, l]`` (l < s) its coefficients, and the weights as
 integer numerators ``B`` over one denominator ``B_DENOMINATOR`` (RK4's 1, 2, 2, 1 over 6), so that
-the update is dt / 6 (k0 + 2 k1 + 2 k2 + k3), summed in that order. The loop skips the zero
-coefficients of A, so a stage costs what a hand-written one does.
+the update is dt / 6 (k0 + 2 k1 + 2 k2 + k3), summed in that order. The generated step has the
+coefficients as literals and leaves out the zero ones of A, so a stage costs what a hand-written
+one does.
 """
 
 from __future__ import annotations
