@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from .._jit import inline_kernel, kernel
 from .._kinds import (INTEGRATOR_EULER, SIGNAL_ZERO, STATUS_LAW_FAILED, STATUS_LIMIT, STATUS_MAX_STEPS,
@@ -39,9 +40,10 @@ from ..plants._dispatch import plant_forward, plant_terms
 from ..plugins import IN, OUT
 from ..signals import signal_eval
 from ._noise import CHANNEL_DQ, CHANNEL_Q, CHANNEL_TAU, draw
+from ._stages import explicit_step
 from ._system import HELD, RECORD, STATE
-from .tableaus import (DOPRI5_A, DOPRI5_C, DOPRI5_D, DOPRI5_E, EULER_B, EULER_B_DENOMINATOR, RK4_A, RK4_B,  # noqa: F401
-                       RK4_B_DENOMINATOR, RK4_C, RK4_STAGES)
+from .tableaus import (DOPRI5_A, DOPRI5_C, DOPRI5_D, DOPRI5_E, EULER_B, EULER_B_DENOMINATOR, RK4_A, RK4_B,
+                       RK4_B_DENOMINATOR, RK4_C)
 
 HD = HELD.index
 RC = RECORD.index
@@ -88,6 +90,13 @@ def _control(sys_, t, ws):
     return STATUS_OK
 
 
+@kernel
+def _noise_draw(key, j, channel, i, n):
+    """:func:`._noise.draw` as a call, not inlined: inlined, the draws' code (not run when the noise
+    is off) sat in the loop's hot path and slowed it."""
+    return draw(key, j, channel, i, n)
+
+
 @inline_kernel
 def _measure(cfg, key, k, j, q, dq, ws):
     """Encoder (position noise, then quantisation) and velocity (measured with its noise, or by
@@ -98,11 +107,11 @@ def _measure(cfg, key, k, j, q, dq, ws):
     quantum = cfg.quantum
     sigma_q, sigma_dq = cfg.noise_q, cfg.noise_dq
     for i in range(n):
-        qi = q[i] + sigma_q * draw(key, j, CHANNEL_Q, i, n) if sigma_q > 0.0 else q[i]
+        qi = q[i] + sigma_q * _noise_draw(key, j, CHANNEL_Q, i, n) if sigma_q > 0.0 else q[i]
         qm[i] = quantum * math.floor(qi / quantum + 0.5) if quantum > 0.0 else qi
     if cfg.velocity == VELOCITY_TRUE:
         for i in range(n):
-            dqm[i] = dq[i] + sigma_dq * draw(key, j, CHANNEL_DQ, i, n) if sigma_dq > 0.0 else dq[i]
+            dqm[i] = dq[i] + sigma_dq * _noise_draw(key, j, CHANNEL_DQ, i, n) if sigma_dq > 0.0 else dq[i]
         return
     period = cfg.dt * cfg.ctrl_every
     alpha = cfg.velocity_alpha
@@ -137,7 +146,7 @@ def _actuate(cfg, key, j, ws):
             held[HD.tau_in, i] = line[arrived, i] if j >= d else 0.0
     if sigma > 0.0:
         for i in range(n):
-            held[HD.tau_in, i] += sigma * draw(key, j, CHANNEL_TAU, i, n)
+            held[HD.tau_in, i] += sigma * _noise_draw(key, j, CHANNEL_TAU, i, n)
 
 
 @kernel
@@ -170,66 +179,70 @@ def _check_state(x, limit):
 
 
 @inline_kernel
-def _stage_slopes(sys_, t, xs, tau_in, lag, k_out, ws):
-    """Slopes of the state xs (rows q, q̇[, τ_a]) under the held actuator input: q̇, q̈ and, with a
-    torque loop, 2πf (τ_in − τ_a) (its input held like the command). False if M(q) is singular."""
+def _slopes_ideal(sys_, t, xs, tau_in, lag, k_out, ws):
+    """Slopes q̇, q̈ of the state xs (rows q, q̇) under the held actuator input (no torque loop).
+    False if M(q) is singular."""
     n = xs.shape[1]
     for i in range(n):
         k_out[ST.q, i] = xs[ST.dq, i]
-    if xs.shape[0] > ST.tau_a:
-        for i in range(n):
-            k_out[ST.tau_a, i] = lag * (tau_in[i] - xs[ST.tau_a, i])
-        return _accel(sys_, t, xs[ST.q], xs[ST.dq], xs[ST.tau_a], k_out[ST.dq], ws)
     return _accel(sys_, t, xs[ST.q], xs[ST.dq], tau_in, k_out[ST.dq], ws)
 
 
 @inline_kernel
-def _step_euler(sys_, t, dt, x, tau_in, lag, ws):
-    """Semi-implicit Euler (:data:`.tableaus.EULER_B`): velocity first, then the position with the
-    new velocity; the torque loop's state explicitly."""
-    n = x.shape[1]
-    K = ws.K[0]
-    if not _stage_slopes(sys_, t, x, tau_in, lag, K, ws):
-        return False
-    h = dt * (EULER_B[0] / EULER_B_DENOMINATOR)
+def _slopes_torque_loop(sys_, t, xs, tau_in, lag, k_out, ws):
+    """Slopes q̇, q̈, 2πf (τ_in − τ_a) of the state xs (rows q, q̇, τ_a) with a torque loop, its
+    input held like the command. False if M(q) is singular."""
+    n = xs.shape[1]
     for i in range(n):
-        x[ST.dq, i] += h * K[ST.dq, i]
-        x[ST.q, i] += h * x[ST.dq, i]
-    for a in range(ST.tau_a, x.shape[0]):
-        for i in range(n):
-            x[a, i] += h * K[a, i]
-    return True
+        k_out[ST.q, i] = xs[ST.dq, i]
+        k_out[ST.tau_a, i] = lag * (tau_in[i] - xs[ST.tau_a, i])
+    return _accel(sys_, t, xs[ST.q], xs[ST.dq], xs[ST.tau_a], k_out[ST.dq], ws)
 
 
 @inline_kernel
-def _step_rk4(sys_, t, dt, x, tau_in, lag, ws):
-    """One step of the explicit method of :data:`.tableaus.RK4_C`, ``RK4_A``, ``RK4_B`` over every
-    row of x, with the actuator input held."""
-    rows, n = x.shape[0], x.shape[1]
-    K, xs = ws.K, ws.stage[:rows]
-    for s in range(RK4_STAGES):
-        if s == 0:
-            if not _stage_slopes(sys_, t, x, tau_in, lag, K[0, :rows], ws):
-                return False
-            continue
-        for a in range(rows):
-            for i in range(n):
-                acc = x[a, i]
-                for m in range(s):
-                    c = RK4_A[s, m]
-                    if c != 0.0:
-                        acc += (c * dt) * K[m, a, i]
-                xs[a, i] = acc
-        if not _stage_slopes(sys_, t + RK4_C[s] * dt, xs, tau_in, lag, K[s, :rows], ws):
+def _stage_slopes(sys_, t, xs, tau_in, lag, k_out, ws):
+    """Slopes of the state xs (rows q, q̇[, τ_a]): :func:`_slopes_torque_loop` when xs has the
+    torque loop's row, else :func:`_slopes_ideal`."""
+    if xs.shape[0] > ST.tau_a:
+        return _slopes_torque_loop(sys_, t, xs, tau_in, lag, k_out, ws)
+    return _slopes_ideal(sys_, t, xs, tau_in, lag, k_out, ws)
+
+
+def _semi_implicit_euler(slopes, rows, inline):
+    """Semi-implicit Euler (:data:`.tableaus.EULER_B`) over ``rows`` state rows with the right-hand
+    side ``slopes``: velocity first, then the position with the new velocity; the torque loop's
+    state explicitly. One per right-hand side, so that without a torque loop the step has no τ_a
+    row and no branch on it (as for RK4, ._stages)."""
+
+    def step(sys_, t, dt, x, tau_in, lag, ws):
+        n = x.shape[1]
+        K = ws.K[0]
+        if not slopes(sys_, t, x, tau_in, lag, K, ws):
             return False
-    h = dt / RK4_B_DENOMINATOR
-    for a in range(rows):
+        h = dt * (EULER_B[0] / EULER_B_DENOMINATOR)
         for i in range(n):
-            acc = RK4_B[0] * K[0, a, i]
-            for m in range(1, RK4_STAGES):
-                acc += RK4_B[m] * K[m, a, i]
-            x[a, i] += h * acc
-    return True
+            x[ST.dq, i] += h * K[ST.dq, i]
+            x[ST.q, i] += h * x[ST.dq, i]
+        for a in range(ST.tau_a, rows):
+            for i in range(n):
+                x[a, i] += h * K[a, i]
+        return True
+
+    # compiled into, and cached with, run_fixed
+    return njit(_nrt=False, inline="always")(step) if inline else njit(_nrt=False, nogil=True)(step)
+
+
+_step_euler = _semi_implicit_euler(_slopes_ideal, 2, inline=True)
+_step_euler_torque_loop = _semi_implicit_euler(_slopes_torque_loop, STATE.size, inline=True)
+
+
+# RK4 over the rows q, q̇ and over q, q̇, τ_a with a torque loop, each generated from the tableau
+# with the rows a constant (see ._stages for why). Both inlined: as calls, the torque-loop steps
+# cost 191 ms (RK4) and 129 ms (Euler) on the benchmark's run with a 200 Hz loop against 165 and
+# 113 ms inlined; inlined, the loop's first compile takes about 20 s instead of 16 s
+_step_rk4 = explicit_step("_step_rk4", RK4_C, RK4_A, RK4_B, RK4_B_DENOMINATOR, rows=2, slopes=_slopes_ideal)
+_step_rk4_torque_loop = explicit_step("_step_rk4_torque_loop", RK4_C, RK4_A, RK4_B, RK4_B_DENOMINATOR,
+                                      rows=STATE.size, slopes=_slopes_torque_loop)
 
 
 @kernel
@@ -248,6 +261,7 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
     method = cfg.integrator
     threshold = cfg.threshold
     lag = cfg.lag_rate
+    torque_loop = x.shape[0] > ST.tau_a
     tau_max = sys_.tau_max
     q, dq = x[ST.q], x[ST.dq]
     e = ws.tmp[0]
@@ -279,7 +293,12 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
         to_keep -= 1
         if k == n_steps:
             return STATUS_OK, k + 1
-        if method == INTEGRATOR_EULER:
+        if torque_loop:
+            if method == INTEGRATOR_EULER:
+                ok = _step_euler_torque_loop(sys_, t, dt, x, tau_in, lag, ws)
+            else:
+                ok = _step_rk4_torque_loop(sys_, t, dt, x, tau_in, lag, ws)
+        elif method == INTEGRATOR_EULER:
             ok = _step_euler(sys_, t, dt, x, tau_in, lag, ws)
         else:
             ok = _step_rk4(sys_, t, dt, x, tau_in, lag, ws)
