@@ -233,16 +233,14 @@ def _semi_implicit_euler(slopes, rows, inline):
 
 
 _step_euler = _semi_implicit_euler(_slopes_ideal, 2, inline=True)
-_step_euler_torque_loop = _semi_implicit_euler(_slopes_torque_loop, STATE.size, inline=True)
+_step_euler_torque_loop = _semi_implicit_euler(_slopes_torque_loop, STATE.size, inline=False)
 
 
-# RK4 over the rows q, q̇ and over q, q̇, τ_a with a torque loop, each generated from the tableau
-# with the rows a constant (see ._stages for why). Both inlined: as calls, the torque-loop steps
-# cost 191 ms (RK4) and 129 ms (Euler) on the benchmark's run with a 200 Hz loop against 165 and
-# 113 ms inlined; inlined, the loop's first compile takes about 20 s instead of 16 s
+# RK4 over the rows q, q̇ (inlined: the hot path) and over q, q̇, τ_a with a torque loop (a call),
+# each generated from the tableau with the rows a constant (see ._stages for why)
 _step_rk4 = explicit_step("_step_rk4", RK4_C, RK4_A, RK4_B, RK4_B_DENOMINATOR, rows=2, slopes=_slopes_ideal)
 _step_rk4_torque_loop = explicit_step("_step_rk4_torque_loop", RK4_C, RK4_A, RK4_B, RK4_B_DENOMINATOR,
-                                      rows=STATE.size, slopes=_slopes_torque_loop)
+                                      rows=STATE.size, slopes=_slopes_torque_loop, inline=False)
 
 
 @kernel
