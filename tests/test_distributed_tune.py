@@ -147,7 +147,9 @@ def kill_mid_trial(proc, url, after: int) -> int:
         if sum(t.state == COMPLETE for t in trials) >= after:
             for t in trials:
                 worker = t.user_attrs.get("worker")
-                if t.state == RUNNING and worker and int(worker.split(":")[1]) != proc.pid:
+                # mid-trial: its gains drawn (a kill between the trial's creation and its first
+                # suggestion leaves no parameters to retry with)
+                if t.state == RUNNING and t.params and worker and int(worker.split(":")[1]) != proc.pid:
                     os.kill(int(worker.split(":")[1]), signal.SIGKILL)
                     return t.number
         time.sleep(0.05)
