@@ -207,7 +207,10 @@ def run_sweep(scenario_data: dict, columns: dict[str, np.ndarray], *, chunk: int
                                       f"worker that ran it ({exc}); the finished chunks are kept in {journal.path}: "
                                       "check the workers' memory and logs, then run again with --resume") from None
                 except Exception as exc:
-                    if client.status in ("running", "connecting") and not _cancelled(exc):
+                    from distributed.comm.core import CommClosedError
+
+                    gone = isinstance(exc, (CommClosedError, OSError))  # the scheduler's connection, not the chunk
+                    if client.status in ("running", "connecting") and not gone and not _cancelled(exc):
                         raise  # a chunk's own error: not the scheduler's
                     raise lost(scheduler, finished.count, len(todo), journal.path) from None
                 finished.count += 1
