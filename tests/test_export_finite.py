@@ -64,7 +64,6 @@ void run_many(long m, const real *t, const real *q, const real *dq, const real *
 
 
 def scenario(law, plant, limited, folder):
-    (folder / "slider.urdf").write_text(SLIDER_URDF)
     plant_table, reference = PLANTS[plant](folder)
     data = {"plant": plant_table, "controller": {"type": law, **ANY_N.get(law, {})}}
     if reference:
@@ -135,6 +134,9 @@ def call(lib, precision, t, arrays, n):
 def builds(tmp_path_factory):
     pytest.importorskip("pinocchio", reason="the URDF arm needs Pinocchio (the robots extra)")
     folder = tmp_path_factory.mktemp("finite")
+    # written once, before the threads: rewritten by each build, one thread's Pinocchio could read
+    # the file while another truncated it (seen once in CI as "does not parse as a URDF")
+    (folder / "slider.urdf").write_text(SLIDER_URDF)
     keys = [(law, plant, limited, precision) for law in LAWS for plant in PLANTS for limited in (False, True)
             for precision in PRECISIONS]
     with ThreadPoolExecutor(2) as pool:
