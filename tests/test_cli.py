@@ -3,10 +3,12 @@ nothing heavy."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 
 import pytest
+import typer
 from typer.testing import CliRunner
 
 import fxsmc.bounds
@@ -57,3 +59,24 @@ def test_public_names_resolve_lazily():
     assert set(fxsmc.__all__) <= set(dir(fxsmc))
     with pytest.raises(AttributeError):
         fxsmc.not_a_name  # noqa: B018
+
+
+def _bracketed(text: str) -> set[str]:
+    return set(re.findall(r"\[[A-Za-z][\w.]*\]", text.replace("\\[", "[")))
+
+
+@pytest.mark.parametrize("command", sorted(c.name for c in typer.main.get_command(app).commands.values()))
+def test_help_keeps_the_table_names(command):
+    # Rich reads "[verify]" in a help text as a markup tag and drops it: every help text that names
+    # a scenario table must escape it, or `--help` tells the user nothing about where a default comes from
+    group = typer.main.get_command(app)
+    cmd = group.commands[command]
+    wanted = set()
+    for param in cmd.params:
+        wanted |= _bracketed(getattr(param, "help", None) or "")
+    wanted |= _bracketed(cmd.help or "")
+    res = runner.invoke(app, [command, "--help"], terminal_width=200)
+    assert res.exit_code == 0
+    shown = " ".join(res.output.split())
+    for name in wanted:
+        assert name in shown, f"`fxsmc {command} --help` lost {name}"

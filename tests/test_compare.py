@@ -42,3 +42,12 @@ def test_compare_writes_the_table_for_every_law(tmp_path):
     csv_rows = (out / "compare.csv").read_text().strip().splitlines()
     assert len(csv_rows) == 1 + 3 * 2
     assert {"tracking.png", "torque.png", "compare.md"} <= {p.name for p in out.iterdir()}
+
+
+def test_compare_without_the_option_runs_the_five_laws_of_table3(tmp_path):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text('[controller]\ntype = "fcfsmc"\n[simulation]\nt_final = 0.05\ndt = 1e-4\n')
+    res = CliRunner().invoke(app, ["compare", str(scenario), "--out", str(tmp_path / "out")])
+    assert res.exit_code == 0, res.output
+    data = json.loads((tmp_path / "out" / "compare.json").read_text())
+    assert list(data["controllers"]) == ["fcfsmc", "fixed-tsmc", "sfsmc", "nftsmc", "pd-gravity"]

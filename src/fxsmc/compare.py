@@ -42,8 +42,10 @@ def check_controllers_table(table: dict, ctx: Context) -> None:
 TABLE = Table(keys=None, check=check_controllers_table)
 
 
-def parse_controllers(option: str) -> list[str]:
-    """``--controllers``: a comma list of distinct law names."""
+def parse_controllers(option: str | None) -> list[str]:
+    """``--controllers``: a comma list of distinct law names; None is :data:`DEFAULT_LAWS`."""
+    if option is None:
+        return list(DEFAULT_LAWS)
     names = [c.strip() for c in option.split(",")]
     if not option.strip() or not all(names):
         raise ScenarioError(f"--controllers must be a comma-separated list of law names ({', '.join(CONTROLLERS)}) "

@@ -8,16 +8,13 @@ import typer
 
 from ._app import EXIT_RUN, app, fail, guarded, progress_bar, say
 
-DEFAULT_LAWS = ("fcfsmc", "fixed-tsmc", "sfsmc", "nftsmc", "pd-gravity")
-
-
 @app.command()
 @guarded
 def compare(
     scenario: Path = typer.Argument(..., help="scenario TOML file"),
-    controllers: str = typer.Option(",".join(DEFAULT_LAWS),
-                                    help="comma-separated laws; shared gains from [controller], "
-                                         "per-law ones from [controllers.NAME]"),
+    controllers: str = typer.Option(None, show_default="the five laws of Table 3",
+                                    help="comma-separated laws; shared gains from \\[controller], "
+                                         "per-law ones from \\[controllers.NAME]"),
     out: Path = typer.Option(..., "--out", help="output folder (replaced whole by the new set)"),
 ) -> None:
     """Run every law on the scenario's robot, reference and start; write compare.json/.csv/.md and figures."""

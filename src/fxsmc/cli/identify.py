@@ -27,12 +27,12 @@ def robot_arm(robot: str | None, urdf: Path | None):
 @app.command()
 @guarded
 def identify(
-    log: Path = typer.Argument(..., help="CSV log: t, q1..qn, [dq1..dqn,] tau1..taun (other columns ignored)"),
+    log: Path = typer.Argument(..., help="CSV log: t, q1..qn, \\[dq1..dqn,] tau1..taun (other columns ignored)"),
     robot: str = typer.Option(None, "--robot", help="an example-robot-data robot (panda, ur5, ...)"),
     urdf: Path = typer.Option(None, "--urdf", help="the robot's URDF file"),
     out: Path = typer.Option(..., "--out", help="output folder (replaced whole by the new set)"),
     payload: bool = typer.Option(False, "--payload", help="identify only a payload on the last body"),
-    config: Path = typer.Option(None, "--config", help="TOML file with an [identify] table of options"),
+    config: Path = typer.Option(None, "--config", help="TOML file with an \\[identify] table of options"),
 ) -> None:
     """Identify inertials and friction from LOG; write identified.urdf, identify.json, residuals.png into OUT."""
     from .._io import check_output_folder

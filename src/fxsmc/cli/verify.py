@@ -12,14 +12,14 @@ from ._app import app, console, guarded, say
 @app.command()
 @guarded
 def verify(
-    scenario: Path = typer.Argument(..., help="scenario TOML file with a [verify] table"),
+    scenario: Path = typer.Argument(..., help="scenario TOML file with a \\[verify] table"),
     out: Path = typer.Option(..., "--out", help="output folder (verify.json, runs.csv, figures)"),
     search: bool = typer.Option(False, "--search", help="also search the start box for the worst settling time"),
     backend: str = typer.Option("local", "--backend", help="local (threads) or dask"),
     scheduler: str = typer.Option(None, "--scheduler", help="dask scheduler address (default: a local cluster)"),
     resume: bool = typer.Option(False, "--resume", help="continue an interrupted sweep into OUT"),
     yes: bool = typer.Option(False, "--yes", help="allow more than a million starts"),
-    chunk: int = typer.Option(None, "--chunk", help="runs per chunk (default: [verify] chunk, or 500)"),
+    chunk: int = typer.Option(None, "--chunk", help="runs per chunk (default: \\[verify] chunk, or 500)"),
     threads: int = typer.Option(None, "--threads", help="threads of the local backend"),
 ) -> None:
     """Check a law over the sampled starts of the scenario's [verify] table against Theorem 2."""
