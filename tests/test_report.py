@@ -257,3 +257,28 @@ def test_a_set_of_json_lists_is_reported(tmp_path):
 
     with pytest.raises(ParameterError, match="table3.json"):
         rebuild(tmp_path / "out")
+
+
+def test_fxsmc_report_resolves_the_scenarios_files_where_it_was_written(tmp_path, monkeypatch):
+    # the set's scenario.toml names ref.csv relative to the scenario's folder, not to the set:
+    # a rebuild from another working folder must still build the scenario (limits, replay)
+    from fxsmc.cli import app
+
+    folder = tmp_path / "project"
+    folder.mkdir()
+    ts = np.linspace(0.0, 1.0, 11)
+    (folder / "ref.csv").write_text("t,q1,q2\n" + "".join(f"{t},{0.2 * t},{1 + 0.5 * t}\n" for t in ts))
+    (folder / "s.toml").write_text('[reference]\ntype = "table"\nfile = "ref.csv"\n'
+                                   '[simulation]\nt_final = 0.05\ndt = 1e-4\ntorque_limit = 40.0\n')
+    out = tmp_path / "set"
+    monkeypatch.chdir(folder)
+    assert CliRunner().invoke(app, ["simulate", "s.toml", "--out", str(out)]).exit_code == 0
+    (out / "report.html").unlink()
+    (out / "replay.html").unlink()
+    monkeypatch.chdir(tmp_path)
+    res = CliRunner().invoke(app, ["report", "set"])
+    assert res.exit_code == 0, res.output
+    page = (out / "report.html").read_text()
+    assert "does not build here" not in page
+    assert "[simulation] torque_limit, applied" in page and (out / "replay.html").is_file()
+    assert ".scenario-folder" not in page  # bookkeeping, not a data file

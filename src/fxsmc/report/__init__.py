@@ -27,8 +27,11 @@ from .sections import Folder, kind_of
 REPORT = "report.html"
 REPLAY = "replay.html"
 SCENARIO_COPY = "scenario.toml"
+#: the absolute folder of the scenario the set was written from: the copy's relative file names
+#: (``[plant] urdf``, ``[reference] file``) are relative to it, not to the set
+SCENARIO_FOLDER = ".scenario-folder"
 #: files never listed as data
-_HIDDEN = {REPORT, ".fxsmc-output"}
+_HIDDEN = {REPORT, ".fxsmc-output", SCENARIO_FOLDER}
 
 
 class ReportError(ParameterError):
@@ -50,17 +53,19 @@ def write_report(out, scenario=None, results=None, carried=None) -> list[str]:
     if scenario is not None:
         folder.scenario_text = Path(scenario).read_text(encoding="utf-8")
         (out / SCENARIO_COPY).write_text(folder.scenario_text, encoding="utf-8")
+        (out / SCENARIO_FOLDER).write_text(str(Path(scenario).resolve().parent), encoding="utf-8")
         written.append(SCENARIO_COPY)
-        scenario_path = Path(scenario)
+        scenario_path, origin = Path(scenario), None
     else:
         scenario_path = folder.file(SCENARIO_COPY)
         folder.scenario_text = scenario_path.read_text(encoding="utf-8") if scenario_path else None
+        origin = _origin(folder)
     found = kind_of(folder)
     if found is None:
         raise ReportError(f"{folder.paths[-1]}: no output set files to report (metrics.json, compare.json, verify.json, "
                           "tune.json, identify.json or an experiment's JSON)")
     kind, build, title = found
-    sc, notes = _scenario(scenario_path, folder)
+    sc, notes = _scenario(scenario_path, folder, origin)
     body = build(folder)
     replay_note = ""
     if sc is not None and kind in ("simulate", "compare"):
@@ -91,14 +96,30 @@ def write_report(out, scenario=None, results=None, carried=None) -> list[str]:
     return written
 
 
-def _scenario(path, folder: Folder):
-    """The built scenario (or None) and notes for the page; fills the torque limits and warnings."""
+def _origin(folder: Folder) -> Path | None:
+    """The folder of the scenario the set was written from, where it still exists."""
+    record = folder.file(SCENARIO_FOLDER)
+    if record is None:
+        return None
+    try:
+        origin = Path(record.read_text(encoding="utf-8").strip())
+    except (OSError, UnicodeDecodeError):
+        return None
+    return origin if origin.is_absolute() and origin.is_dir() else None
+
+
+def _scenario(path, folder: Folder, origin: Path | None = None):
+    """The built scenario (or None) and notes for the page; fills the torque limits and warnings.
+    ``origin``: the folder that the copy's relative file names start at (the scenario's own folder
+    when the set was written; the copy's folder when that is gone or unknown)."""
     if path is None:
         return None, []
-    from ..scenario import load
+    from ..scenario import build, load, resolve_paths
 
     try:
-        sc = load(path)
+        data = _document(folder.scenario_text) if origin is not None else None
+        # the copy's file names are relative to the scenario's folder, not to the set
+        sc = load(path) if data is None else build(resolve_paths(data, origin), base_dir=origin)
     except ParameterError as exc:
         return None, [paragraph(f"the scenario does not build here ({exc}): limits and replay left out", "muted")]
     folder.warnings = list(sc.warnings)
@@ -112,6 +133,17 @@ def _scenario(path, folder: Folder):
         if all(math.isfinite(x) and x > 0 for x in eff):
             folder.torque_limit, folder.limit_source = eff, "URDF effort limits, not applied"
     return sc, []
+
+
+def _document(text: str | None) -> dict | None:
+    """The copy's TOML, file names as written (None where it does not parse: then
+    :func:`fxsmc.scenario.load` names the error)."""
+    import tomllib
+
+    try:
+        return tomllib.loads((text or "").lstrip("\ufeff"))
+    except tomllib.TOMLDecodeError:
+        return None
 
 
 def _replay(out: Path, folder: Folder, sc, kind: str, results, written: list) -> str:
