@@ -456,6 +456,14 @@ def test_bounds_options_are_checked(tmp_path, option, value, expect):
     assert res.exit_code == 2 and expect in res.output, res.output
 
 
+def test_a_margin_that_rounds_gamma_to_one_is_refused(tmp_path):
+    """With M0 = "scalar", --margin widens m1, m2 (eq. 41); past m1/m2 ~ 1e-16, gamma of eq. (35)
+    rounds to 1 and the printed law's u (eq. 34) is inf: found by the command fuzzer."""
+    res = run_cli(["bounds", write_scenario(tmp_path / "s.toml", {}), "--m0", "scalar", "--margin", "1e16",
+                   "--samples", "50"])
+    assert res.exit_code == 2 and "--margin" in res.output and "gamma of eq. (35) rounds to 1" in res.output, res.output
+
+
 def test_bounds_do_not_call_rounding_a_violation(tmp_path):
     """The paper's nominal model is 1.2 x the true one: r = 0 up to rounding, b = 0 is right, and
     the held-out check must not report rounding-level residuals as violations."""

@@ -6,6 +6,7 @@ among them; the return code says which safe torque was written (docs/export-c.md
 from __future__ import annotations
 
 import ctypes
+import re
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -172,3 +173,16 @@ def test_torque_is_finite_for_any_input(builds, law, precision, rng):
                 assert np.all(codes[:4] == NONFINITE_GRAVITY) and np.all(tau[:4] == 0.0), (where, codes[:4])
             seen.update(np.unique(codes).tolist())
     assert {OK, NONFINITE_Q, NONFINITE_INPUT, NONFINITE_GRAVITY} <= seen, (law, precision, seen)
+
+
+@pytest.mark.parametrize("controller, key", [({"k": 1e300}, "[controller] k"), ({"b0": 1e-300}, "[controller] b0"),
+                                             ({"p": 0.5, "delta": 1e-100}, "[controller] delta"),
+                                             ({"K1": [3.0, 1e40]}, "[controller] K1[1]")])
+def test_a_constant_float_cannot_hold_is_named_not_exported(controller, key):
+    # found by tests/test_fuzz_commands.py: `static const real c_k = 1e+300f;` does not compile (and
+    # 1e-300f would be 0): in float precision such a value is refused by its key; double takes it
+    from fxsmc.export import ExportError
+
+    with pytest.raises(ExportError, match=re.escape(key) + r" = .* does not fit --precision float"):
+        render(build({"controller": controller}), "float")
+    assert render(build({"controller": controller}), "double")

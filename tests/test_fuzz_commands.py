@@ -31,8 +31,10 @@ from _toml import dumps
 from test_export_finite import DRIVER, SLIDER_URDF, call, hostile
 from test_fuzz_scenarios import MARKUP, SEEDS, capped, fuzz, mutated_document, nasty_float, scalar, schema_table
 
-#: what an error message names: a [table], an --option, a file, a link or joint
-NAMES = re.compile(r"\[[a-z_.]+|--[a-z]|\.toml|\.urdf|urdf|link '|joint '|scenario")
+#: what an error message names: a [table] (with its key, where the key is the culprit), an
+#: --option, a FOLDER/SCENARIO argument, a file by its name, a URDF's link or joint by its name
+NAMES = re.compile(r"\[[a-z_]+(\.[^\n]*?)?\]|--[a-z][a-z-]*|\b(FOLDER|SCENARIO|LOG)\b|[\w-]+\.(toml|urdf|csv|json)\b"
+                   r"|\b(link|joint) '[^']+'")
 SHORT = {"t_final": 0.005, "dt": 1e-3}
 
 

@@ -39,6 +39,8 @@ the sampled loop oscillates (measured on the Panda), so it is reported with a wa
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -242,6 +244,12 @@ def _estimate(plant, model, reference, disturbance, M0, t0, t_final, velocity_ma
     if M0 == "scalar":
         m1_law, m2_law = m1s, m2s
         gamma = (m2s - m1s) / (m2s + m1s)
+        if gamma >= 1.0:  # m1s/m2s below rounding: u of eq. (34) would divide by 1 - gamma = 0
+            ratio = m1_plant / m2_plant
+            raise ParameterError(f"margin (--margin) {margin:g} widens the eigenvalue range of M^-1 (eq. 36) to "
+                                 f"m1 = {m1s:.3g}, m2 = {m2s:.3g}, so gamma of eq. (35) rounds to 1 and u of eq. (34) "
+                                 f"divides by 1 - gamma = 0: give a margin below about "
+                                 f"{math.sqrt(ratio / 1e-15) - 1.0:.3g}")
         if e_max > gamma:
             warnings.append(f"||E|| reaches {e_max:.3g} > gamma {gamma:.3g}: eq. (42) fails on the region")
     else:

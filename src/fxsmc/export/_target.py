@@ -12,6 +12,8 @@ import math
 import re
 from dataclasses import dataclass
 
+import numpy as np
+
 from .._validation import ParameterError
 
 PRECISIONS = ("double", "float")
@@ -49,6 +51,10 @@ def check_prefix(prefix: str) -> str:
     return prefix
 
 
+#: the smallest and largest magnitude of a normal C float (FLT_MIN, FLT_MAX)
+FLOAT_NORMAL = (float(np.finfo(np.float32).tiny), float(np.finfo(np.float32).max))
+
+
 @dataclass(frozen=True)
 class Target:
     """Precision and naming of one export."""
@@ -70,18 +76,24 @@ class Target:
         """Prefix of the public macros: the prefix in capitals (fxsmc -> FXSMC_N)."""
         return self.prefix.upper()
 
-    def lit(self, x: float) -> str:
-        """A C literal of the real type for the Python float ``x`` (finite)."""
+    def lit(self, x: float, name: str = "") -> str:
+        """A C literal of the real type for the Python float ``x`` (finite; in float precision,
+        0 or of a magnitude in float's normal range). ``name`` says where the value comes from."""
         x = float(x)
+        what = name or "a constant of the exported C"
         if not math.isfinite(x):
-            raise ExportError(f"cannot write the non-finite constant {x} as C")
+            raise ExportError(f"cannot write the non-finite constant {x} as C ({what})")
+        if self.precision == "float" and x != 0.0 and not FLOAT_NORMAL[0] <= abs(x) <= FLOAT_NORMAL[1]:
+            # gcc refuses an overflowing literal and rounds a tiny one to 0 or to a few bits
+            raise ExportError(f"{what} = {x:g} does not fit --precision float (0, or a magnitude from "
+                              f"{FLOAT_NORMAL[0]:.3g} to {FLOAT_NORMAL[1]:.3g}); export with --precision double")
         text = repr(x)  # shortest string that round-trips the double
         if "e" not in text and "." not in text:
             text += ".0"
         return text + ("f" if self.precision == "float" else "")
 
-    def array(self, values) -> str:
-        return "{" + ", ".join(self.lit(v) for v in values) + "}"
+    def array(self, values, name: str = "") -> str:
+        return "{" + ", ".join(self.lit(v, f"{name}[{i}]" if name else "") for i, v in enumerate(values)) + "}"
 
     def math_wrappers(self) -> str:
         """``fx_sqrt`` etc.: one name for each math function in either precision (inlined away)."""

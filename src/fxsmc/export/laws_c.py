@@ -25,9 +25,16 @@ def diag(c, name: str) -> np.ndarray:
     return np.broadcast_to(np.asarray(getattr(c, name), dtype=float), (c.model.n,))
 
 
+#: where a law's derived constants come from, for an error message
+DERIVED = {"gamma": "gamma of eq. (35) from [controller] m1, m2", "M0_scalar": "M0 of eq. (41) from [controller] m1, m2",
+           **{f"l{i}": f"l{i} of eq. (16) from [controller] p, delta" for i in (1, 2, 3)},
+           "chord": "delta1^(p-1) of eq. (26) from [controller] p, delta1"}
+
+
 def consts(t: Target, scalars: dict, arrays: dict) -> str:
-    lines = [f"static const real c_{k} = {t.lit(v)};" for k, v in scalars.items()]
-    lines += [f"static const real c_{k}[N] = {t.array(v)};" for k, v in arrays.items()]
+    """The law's constants ``c_NAME``; a value the precision cannot hold is named by its key."""
+    lines = [f"static const real c_{k} = {t.lit(v, DERIVED.get(k, f'[controller] {k}'))};" for k, v in scalars.items()]
+    lines += [f"static const real c_{k}[N] = {t.array(v, f'[controller] {k}')};" for k, v in arrays.items()]
     return "\n".join(lines)
 
 
