@@ -34,6 +34,8 @@ CASES: list[tuple[str, object, str]] = [
     *_sim("dt", [NAN, INF, 0.0, -1.0, 0, 1e-300]),
     *_sim("t_final", [NAN, INF, 0.0, -1.0, 1e6]),
     ("dt > t_final", {"simulation": {"t_final": 1e-3, "dt": 1e-2}}, "[simulation] dt"),
+    # the fuzzer's: 1 / 5e-324 steps per control period overflowed int() (an internal error)
+    ("dt=5e-324 with a control period", {"simulation": {"dt": 5e-324, "control_period": 1.0}}, "[simulation] dt"),
     # control period
     *_sim("control_period", [1.5e-4, 0.0, -1e-3, NAN, INF, 1.0, 1e-5]),
     # saturation

@@ -19,12 +19,14 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from fxsmc._io import MARKER
+from fxsmc.report import SCENARIO_FOLDER
 from fxsmc.scenario import BOOL, GAIN, INTEGER, NUMBER, NUMBERS, PATH, SCHEMA, STRING, TABLE
 
 from _toml import dumps
 
 MAX_STEPS = 800
-SET = {"metrics.json", "trajectory.csv", "tracking_error.png", "torque.png", "report.html", "scenario.toml", MARKER}
+SET = {"metrics.json", "trajectory.csv", "tracking_error.png", "torque.png", "report.html", "scenario.toml", MARKER,
+       SCENARIO_FOLDER}
 def fuzz(examples: int) -> settings:
     """``FXSMC_FUZZ_SCALE=10`` runs ten times as many examples (a deeper local search)."""
     return settings(max_examples=examples * int(os.environ.get("FXSMC_FUZZ_SCALE", "1")), deadline=None,

@@ -28,7 +28,8 @@ def check_controllers_table(table: dict, ctx: Context) -> None:
     would label one law's results with another's name, so it is refused."""
     for name, sub in table.items():
         if name not in CONTROLLERS:
-            raise ScenarioError(f"[controllers.{name}] is not a law; valid: {', '.join(CONTROLLERS)}")
+            shown = name if name.replace("-", "").replace("_", "").isalnum() and name.isascii() else repr(name)
+            raise ScenarioError(f"[controllers.{shown}] is not a law; valid: {', '.join(CONTROLLERS)}")
         if not isinstance(sub, dict):
             raise ScenarioError(f"[controllers.{name}] must be a table of {name}'s gains, got {type(sub).__name__} {sub!r}")
         if "type" in sub:

@@ -114,6 +114,9 @@ def check_run(
         raise ParameterError(f"{name('control_period')} is not used by integrator 'dopri5', which runs the law in "
                              "continuous time: remove it, or use 'rk4'/'euler' for a sampled law")
     period = dt if control_period is None else positive(name("control_period"), control_period)
+    if not period / dt < 2.0**53:  # dt = 5e-324 overflows the ratio: no whole number of steps to count
+        raise ParameterError(f"{name('control_period')} / {name('dt')} = {period:g} / {dt:g} = {period / dt:.3g} steps "
+                             f"per control period, above 2^53: raise {name('dt')}")
     ctrl_every = int(round(period / dt))
     if ctrl_every < 1 or abs(ctrl_every * dt - period) > 1e-9 * period:
         raise ParameterError(f"{name('control_period')} must be a positive multiple of {name('dt')} = {dt:g} s, got {period:g} s")
