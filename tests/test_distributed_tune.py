@@ -6,6 +6,7 @@ middle of a trial; resume without repeated trials; one tune per --out."""
 from __future__ import annotations
 
 import contextlib
+import datetime
 import getpass
 import glob
 import json
@@ -30,6 +31,7 @@ optuna = pytest.importorskip("optuna")
 FXSMC = str(Path(sys.executable).parent / "fxsmc")
 STUDY = "fxsmc-tune-fcfsmc"
 LIMIT = 300  # bound on every wait, seconds
+FRESH = 0.4  # a trial takes about a second (dt = 5e-5): younger than this, a kill lands inside it
 COMPLETE, FAIL, RUNNING = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL,
                            optuna.trial.TrialState.RUNNING)
 
@@ -135,8 +137,11 @@ def test_workers_and_a_joining_process_share_one_postgres_study(postgres, tmp_pa
     assert no_repeats(done) and not [t for t in trials_of(url) if t.state == RUNNING]
 
 
-def kill_mid_trial(proc, url, after: int) -> int:
-    """SIGKILL the worker of a RUNNING trial once ``after`` trials are complete; its number."""
+def kill_mid_trial(proc, url, after: int) -> str:
+    """SIGKILL the worker of a RUNNING trial once ``after`` trials are complete; the worker's
+    name (``host:pid``). Only a trial that started less than FRESH seconds ago is a target: one
+    that has run most of its second may complete between the read and the kill (seen under load),
+    and the kill would then land between two trials."""
     deadline = time.monotonic() + LIMIT
     while time.monotonic() < deadline:
         assert proc.poll() is None, proc.communicate()
@@ -145,14 +150,16 @@ def kill_mid_trial(proc, url, after: int) -> int:
         except Exception:  # the study or its file is not there yet
             trials = []
         if sum(t.state == COMPLETE for t in trials) >= after:
+            now = datetime.datetime.now()
             for t in trials:
                 worker = t.user_attrs.get("worker")
                 # mid-trial: its gains drawn (a kill between the trial's creation and its first
-                # suggestion leaves no parameters to retry with)
-                if t.state == RUNNING and t.params and worker and int(worker.split(":")[1]) != proc.pid:
+                # suggestion leaves no parameters to retry with), and well before its end
+                if (t.state == RUNNING and t.params and worker and int(worker.split(":")[1]) != proc.pid
+                        and t.datetime_start is not None and (now - t.datetime_start).total_seconds() < FRESH):
                     os.kill(int(worker.split(":")[1]), signal.SIGKILL)
-                    return t.number
-        time.sleep(0.05)
+                    return worker
+        time.sleep(0.02)
     raise AssertionError("no running trial to kill")
 
 
@@ -166,7 +173,7 @@ def test_a_worker_killed_mid_trial_is_failed_retried_and_counted_once(kind, post
     proc = subprocess.Popen([FXSMC, "tune", str(path), "--out", str(out), "--workers", "2", "--heartbeat", "1",
                              *extra], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        killed = kill_mid_trial(proc, url, after=2)
+        worker = kill_mid_trial(proc, url, after=2)
         text, _ = proc.communicate(timeout=LIMIT)
     finally:
         if proc.poll() is None:
@@ -175,6 +182,8 @@ def test_a_worker_killed_mid_trial_is_failed_retried_and_counted_once(kind, post
     assert proc.returncode == 0, text
     trials = trials_of(url)
     by_number = {t.number: t for t in trials}
+    # the trial the kill interrupted: the killed worker's last one
+    killed = max(t.number for t in trials if t.user_attrs.get("worker") == worker)
     assert by_number[killed].state == FAIL  # failed (heartbeat or, on the journal, by the starting process)
     retry = [t for t in trials if t.system_attrs.get("failed_trial") == killed]
     assert len(retry) == 1 and retry[0].state == COMPLETE and retry[0].params == by_number[killed].params
