@@ -10,8 +10,20 @@ For a scenario (default: the Section 5 stand-in) at its control period, or at --
    command of instant j - d through the torque loop (ā_j its mean over period j) is stable while
    g < g_crit(d, f, T), which is 2 sin(π / (2 (2d + 1))) without a torque loop.
 
+With ``--gains FILE ...`` (scenarios whose [controller] replaces the gains, e.g. the best.toml of
+``fxsmc tune``), the same loop for the scenario's gains and each file's, side by side:
+
+3. settling time, chattering and the steady error (largest |e| over the last quarter, worst joint)
+   of each set under delay 0-3 and a torque loop of 50 Hz to none,
+   with the rule's critical gain g_crit(d, f, T) next to each set's discrete gain g = s0*/s0;
+4. where each set loses stability: the first delay (0 to 12 periods) whose chattering exceeds
+   1 N m/period (the tuning target of docs/tuning.md), measured, against the first delay with
+   g >= g_crit predicted by fxsmc.tune.rule, for a torque loop of 5 Hz to none.
+
     python examples/hardware_study.py examples/experiment_fcfsmc.toml
     python examples/hardware_study.py examples/panda_fcfsmc.toml --period 1e-3 --s0 5e-3 --t-final 2
+    python examples/hardware_study.py examples/experiment_fcfsmc.toml --t-final 10 --settling-threshold 1e-2 \
+        --gains examples/tuned_ideal.toml examples/tuned_hardware.toml
 """
 
 from __future__ import annotations
@@ -24,11 +36,14 @@ import numpy as np
 
 from fxsmc import Actuator, simulate
 from fxsmc.scenario import load
-from fxsmc.tune.rule import boundary_layer_rule
+from fxsmc.tune.rule import boundary_layer_rule, critical_gain, delay_margin, layer_stability, monotone_gain
 
 DELAYS = (0, 1, 2, 3)
 BANDWIDTHS = (50.0, 100.0, 200.0, 500.0, None)
 GAINS = (0.2, 0.3, 0.4, 0.5, 0.6, 0.75, 1.0, 1.25, 1.5, 2.0)
+MARGIN_DELAYS = tuple(range(13))
+MARGIN_BANDWIDTHS = (None, 200.0, 50.0, 20.0, 10.0, 5.0)
+CHATTER_LIMIT = 1.0  # N m per control period: above it the layer is taken as lost (docs/tuning.md's target)
 
 
 def effective_delay(delay: int, bandwidth_hz: float | None, period: float) -> float:
@@ -36,47 +51,9 @@ def effective_delay(delay: int, bandwidth_hz: float | None, period: float) -> fl
     return delay + (0.0 if bandwidth_hz is None else 1.0 / (2.0 * math.pi * bandwidth_hz * period))
 
 
-def loop_matrix(g: float, d: int, bandwidth_hz: float | None, period: float) -> np.ndarray:
-    """One control period of the sampled sliding dynamics inside the layer, state
-    [s_j, a_j, c_{j-1}, ..., c_{j-d}]: the command c_j = s_j (scaled so that the plant's gain is
-    g), applied from j + d through the torque loop a (exact over the period for a held input)."""
-    n = 2 + d
-    e = np.eye(n)
-    c_now = e[0]
-    w = c_now if d == 0 else e[1 + d]  # the input held over period j: c_{j-d}
-    if bandwidth_hz is None:
-        mean_a, next_a = w, np.zeros(n)
-    else:
-        wt = 2.0 * math.pi * bandwidth_hz * period
-        beta = math.exp(-wt)
-        m = (1.0 - beta) / wt  # a(t) = w + (a_j - w) exp(-2πf t): its mean over the period
-        mean_a, next_a = (1.0 - m) * w + m * e[1], beta * e[1] + (1.0 - beta) * w
-    M = np.zeros((n, n))
-    M[0] = e[0] - g * mean_a
-    M[1] = next_a
-    for k in range(1, d + 1):
-        M[1 + k] = c_now if k == 1 else e[k]
-    return M
-
-
-def stability_gain(d: int, bandwidth_hz: float | None, period: float) -> float:
-    """The largest g for which :func:`loop_matrix` is stable (bisection on its spectral radius);
-    2 sin(π / (2 (2d + 1))) without a torque loop."""
-    lo, hi = 0.0, 8.0
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        stable = np.abs(np.linalg.eigvals(loop_matrix(mid, d, bandwidth_hz, period))).max() < 1.0
-        lo, hi = (mid, hi) if stable else (lo, mid)
-    return lo
-
-
-def monotone_gain(d: float) -> float:
-    """Without a torque loop, the largest g for which s decays without sign changes: the max of
-    z^d (1 - z) on [0, 1]."""
-    return d**d / (d + 1.0) ** (d + 1.0) if d > 0 else 1.0
-
-
-def run(sc, controller, sim, actuator):
+def run(sc, controller, sim, actuator, steady_error=False):
+    """status, worst settling, chattering, peak |τ| (and with ``steady_error`` the largest |e| over the
+    last quarter, worst joint, rad) of one run."""
     result = simulate(sc.plant, controller, sc.reference, sc.disturbance, sensor=sc.sensor, actuator=actuator,
                       raise_on_divergence=False, **sim)
     every = int(round(sim.get("control_period", sim["dt"]) / sim["dt"]))
@@ -85,11 +62,54 @@ def run(sc, controller, sim, actuator):
     chatter = float(np.abs(np.diff(tail, axis=0)).mean(axis=0).max()) if len(tail) > 1 else math.nan
     settle = result.metrics.settling_time
     worst = None if any(s is None for s in settle) else max(settle)
+    if steady_error:
+        error = np.abs(result.q - result.q_d)
+        return result.status, worst, chatter, float(error[3 * len(error) // 4:].max())
     return result.status, worst, chatter, float(np.abs(result.tau).max())
 
 
 def fmt_settle(s):
     return "never" if s is None else f"{s:.3f}"
+
+
+def fmt_f(f):
+    return "none" if f is None else f"{f:g}"
+
+
+def compare_gains(sc, sets, sim, T):
+    """Parts 3 and 4: each gain set (label, controller) in the same loop."""
+    rules = {}
+    for label, c in sets:
+        rules[label] = layer_stability(c, sc.plant, sc.reference, T, sim["t_final"])
+        print(f"- {label}: s0 = {c.s0:.4g}, s0* = {rules[label].s0_star:.4g}, g = s0*/s0 = {rules[label].gain:.3g}")
+    print("\n| delay (periods) | bandwidth (Hz) | g_crit | "
+          + " | ".join(f"{label}: settling (s) | chattering (N m/period) | steady abs(e) (rad)" for label, _ in sets) + " |")
+    print("|---|---|---|" + "---|---|---|" * len(sets))
+    for d in DELAYS:
+        for f in BANDWIDTHS:
+            act = Actuator(delay=d, bandwidth_hz=f)
+            cells = []
+            for _, c in sets:
+                status, settle, chatter, steady = run(sc, c, sim, act, steady_error=True)
+                cells += [fmt_settle(settle), f"{chatter:.3g}", f"{steady:.2g}"] if status == "ok" else [status, "-", "-"]
+            print(f"| {d} | {fmt_f(f)} | {critical_gain(act, T):.3g} | " + " | ".join(cells) + " |")
+    print(f"\nWhere each set loses stability: chattering (N m/period) against the delay; 'first unstable' is the\n"
+          f"first delay above {CHATTER_LIMIT:g} N m/period (measured) or with g >= g_crit (predicted)\n")
+    print("| gains | bandwidth (Hz) | first unstable delay: predicted | measured | "
+          + " | ".join(f"d = {d}" for d in MARGIN_DELAYS) + " |")
+    print("|---|---|---|---|" + "---|" * len(MARGIN_DELAYS))
+    for label, c in sets:
+        for f in MARGIN_BANDWIDTHS:
+            cells, measured = [], None
+            for d in MARGIN_DELAYS:
+                status, _, chatter, _ = run(sc, c, sim, Actuator(delay=d, bandwidth_hz=f))
+                lost = status != "ok" or not chatter <= CHATTER_LIMIT
+                if lost and measured is None:
+                    measured = d
+                cells.append(f"{chatter:.2g}" if status == "ok" else status)
+            predicted = delay_margin(rules[label].gain, f, T, max_delay=MARGIN_DELAYS[-1]) + 1
+            fmt = lambda x: f"> {MARGIN_DELAYS[-1]}" if x is None or x > MARGIN_DELAYS[-1] else str(x)
+            print(f"| {label} | {fmt_f(f)} | {fmt(predicted)} | {fmt(measured)} | " + " | ".join(cells) + " |")
 
 
 def main():
@@ -99,6 +119,9 @@ def main():
     ap.add_argument("--s0", type=float, default=None, help="boundary layer (default: the scenario's)")
     ap.add_argument("--t-final", type=float, default=None)
     ap.add_argument("--boundary-only", action="store_true", help="only part 2")
+    ap.add_argument("--gains", nargs="+", default=None, metavar="FILE",
+                    help="scenarios whose [controller] to compare with the scenario's (parts 3 and 4)")
+    ap.add_argument("--settling-threshold", type=float, default=None, help="rad (default: the scenario's)")
     args = ap.parse_args()
     sc = load(args.scenario)
     sim = dict(sc.simulation, keep_every=1)
@@ -106,10 +129,23 @@ def main():
         sim["control_period"] = args.period
     if args.t_final is not None:
         sim["t_final"] = args.t_final
+    if args.settling_threshold is not None:
+        sim["settling_threshold"] = args.settling_threshold
     T = sim.get("control_period", sim["dt"])
     controller = sc.controller if args.s0 is None else dataclasses.replace(sc.controller, s0=args.s0)
     s0_star = boundary_layer_rule(controller, sc.plant, sc.reference, T, sim["t_final"])
     g = s0_star / controller.s0
+    if args.gains:
+        print(f"{args.scenario}: T = {T:g} s, dt = {sim['dt']:g} s, t_final = {sim['t_final']:g} s, settling "
+              f"threshold {sim.get('settling_threshold', 1e-4):g} rad\n")
+        sets = [("Table 1", controller)]
+        for path in args.gains:
+            c = load(path).controller
+            if type(c) is not type(controller):
+                raise SystemExit(f"{path}: a {type(c).__name__}, the scenario's law is {type(controller).__name__}")
+            sets.append((path.rsplit("/", 1)[-1].removesuffix(".toml"), c))
+        compare_gains(sc, sets, sim, T)
+        return
     print(f"{args.scenario}: T = {T:g} s, dt = {sim['dt']:g} s, t_final = {sim['t_final']:g} s, "
           f"s0 = {controller.s0:g}, s0* = {s0_star:.4g}, discrete gain g = s0*/s0 = {g:.3g}\n")
     print("| delay (periods) | bandwidth (Hz) | d_eff | status | settling, worst joint (s) | chattering (N m/period) "
@@ -132,7 +168,7 @@ def main():
                 status, _, chatter, _ = run(sc, dataclasses.replace(controller, s0=s0_star / x), sim,
                                             Actuator(delay=d, bandwidth_hz=f))
                 cells.append(f"{chatter:.2g}" if status == "ok" else status)
-            print(f"| {d} | {'none' if f is None else f'{f:g}'} | {mono} | {stability_gain(d, f, T):.3g} | "
+            print(f"| {d} | {'none' if f is None else f'{f:g}'} | {mono} | {critical_gain(Actuator(delay=d, bandwidth_hz=f), T):.3g} | "
                   + " | ".join(cells) + " |")
 
 
