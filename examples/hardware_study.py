@@ -8,7 +8,8 @@ For a scenario (default: the Section 5 stand-in) at its control period, or at --
 2. Where the boundary layer loses stability: s0 swept as s0*/g for discrete gains g, against
    the rule of docs/hardware.md: the sampled sliding dynamics s_{j+1} = s_j - g ā_j with the
    command of instant j - d through the torque loop (ā_j its mean over period j) is stable while
-   g < g_crit(d, f, T), which is 2 sin(π / (2 (2d + 1))) without a torque loop.
+   g < g_crit(d, f, T), which is 2 sin(π / (2 (2d + 1))) without a torque loop; and g_crit of the
+   map with the surface's slope κ and the scenario's velocity estimate (fxsmc.tune.rule).
 
 With ``--gains FILE ...`` (scenarios whose [controller] replaces the gains, e.g. the best.toml of
 ``fxsmc tune``), the same loop for the scenario's gains and each file's, side by side:
@@ -36,7 +37,8 @@ import numpy as np
 
 from fxsmc import Actuator, simulate
 from fxsmc.scenario import load
-from fxsmc.tune.rule import boundary_layer_rule, critical_gain, delay_margin, layer_stability, monotone_gain
+from fxsmc.tune.rule import (boundary_layer_rule, critical_gain, delay_margin, layer_stability, monotone_gain,
+                             surface_slope)
 
 DELAYS = (0, 1, 2, 3)
 BANDWIDTHS = (50.0, 100.0, 200.0, 500.0, None)
@@ -77,39 +79,48 @@ def fmt_f(f):
 
 
 def compare_gains(sc, sets, sim, T):
-    """Parts 3 and 4: each gain set (label, controller) in the same loop."""
-    rules = {}
+    """Parts 3 and 4: each gain set (label, controller) in the same loop. The rule's two forms:
+    the s-only map (κ = 0, the true velocity: docs/hardware.md, round 1) and the map with the
+    surface's slope κ and the scenario's velocity estimate (fxsmc.tune.rule.layer_stability)."""
+    kappa, velocity, gains = {}, ("true" if sc.sensor is None else sc.sensor.velocity), {}
     for label, c in sets:
-        rules[label] = layer_stability(c, sc.plant, sc.reference, T, sim["t_final"])
-        print(f"- {label}: s0 = {c.s0:.4g}, s0* = {rules[label].s0_star:.4g}, g = s0*/s0 = {rules[label].gain:.3g}")
-    print("\n| delay (periods) | bandwidth (Hz) | g_crit | "
-          + " | ".join(f"{label}: settling (s) | chattering (N m/period) | steady abs(e) (rad)" for label, _ in sets) + " |")
-    print("|---|---|---|" + "---|---|---|" * len(sets))
+        rule = layer_stability(c, sc.plant, sc.reference, T, sim["t_final"], sensor=sc.sensor)
+        kappa[label], gains[label] = rule.surface_slope, rule.gain
+        print(f"- {label}: s0 = {c.s0:.4g}, s0* = {rule.s0_star:.4g}, g = s0*/s0 = {rule.gain:.3g}, "
+              f"κ = {rule.surface_slope:.3g} 1/s (κT = {rule.surface_slope * T:.3g})")
+    print(f"\ng/g_crit: the rule with κ and the {velocity} velocity, < 1 predicted stable\n")
+    print("| delay (periods) | bandwidth (Hz) | "
+          + " | ".join(f"{label}: g/g_crit | settling (s) | chattering (N m/period) | steady abs(e) (rad)"
+                       for label, _ in sets) + " |")
+    print("|---|---|" + "---|---|---|---|" * len(sets))
     for d in DELAYS:
         for f in BANDWIDTHS:
             act = Actuator(delay=d, bandwidth_hz=f)
             cells = []
-            for _, c in sets:
+            for label, c in sets:
+                g_crit = critical_gain(act, T, kappa[label], velocity)
+                cells.append(f"{gains[label] / g_crit:.3g}" if g_crit > 0 else "inf")
                 status, settle, chatter, steady = run(sc, c, sim, act, steady_error=True)
                 cells += [fmt_settle(settle), f"{chatter:.3g}", f"{steady:.2g}"] if status == "ok" else [status, "-", "-"]
-            print(f"| {d} | {fmt_f(f)} | {critical_gain(act, T):.3g} | " + " | ".join(cells) + " |")
+            print(f"| {d} | {fmt_f(f)} | " + " | ".join(cells) + " |")
     print(f"\nWhere each set loses stability: chattering (N m/period) against the delay; 'first unstable' is the\n"
-          f"first delay above {CHATTER_LIMIT:g} N m/period (measured) or with g >= g_crit (predicted)\n")
-    print("| gains | bandwidth (Hz) | first unstable delay: predicted | measured | "
+          f"first delay above {CHATTER_LIMIT:g} N m/period (measured) or with g >= g_crit (predicted: by the s-only\n"
+          f"map; by the map with κ and the {velocity} velocity)\n")
+    print("| gains | bandwidth (Hz) | first unstable delay: s-only rule | rule with κ | measured | "
           + " | ".join(f"d = {d}" for d in MARGIN_DELAYS) + " |")
-    print("|---|---|---|---|" + "---|" * len(MARGIN_DELAYS))
+    print("|---|---|---|---|---|" + "---|" * len(MARGIN_DELAYS))
+    fmt = lambda x: f"> {MARGIN_DELAYS[-1]}" if x is None or x > MARGIN_DELAYS[-1] else str(x)
     for label, c in sets:
         for f in MARGIN_BANDWIDTHS:
             cells, measured = [], None
             for d in MARGIN_DELAYS:
                 status, _, chatter, _ = run(sc, c, sim, Actuator(delay=d, bandwidth_hz=f))
-                lost = status != "ok" or not chatter <= CHATTER_LIMIT
-                if lost and measured is None:
+                if (status != "ok" or not chatter <= CHATTER_LIMIT) and measured is None:
                     measured = d
                 cells.append(f"{chatter:.2g}" if status == "ok" else status)
-            predicted = delay_margin(rules[label].gain, f, T, max_delay=MARGIN_DELAYS[-1]) + 1
-            fmt = lambda x: f"> {MARGIN_DELAYS[-1]}" if x is None or x > MARGIN_DELAYS[-1] else str(x)
-            print(f"| {label} | {fmt_f(f)} | {fmt(predicted)} | {fmt(measured)} | " + " | ".join(cells) + " |")
+            plain = delay_margin(gains[label], f, T, max_delay=MARGIN_DELAYS[-1]) + 1
+            full = delay_margin(gains[label], f, T, kappa[label], velocity, max_delay=MARGIN_DELAYS[-1]) + 1
+            print(f"| {label} | {fmt_f(f)} | {fmt(plain)} | {fmt(full)} | {fmt(measured)} | " + " | ".join(cells) + " |")
 
 
 def main():
@@ -158,8 +169,11 @@ def main():
                   f"{fmt_settle(settle)} | {chatter:.3g} | {peak:.3g} |")
     print("\nWhere the boundary layer loses stability: s0 = s0*/g, chattering (N m/period) measured; predicted\n"
           "stable while g < g_crit(d, f, T); without a torque loop, free of sign flips while g <= g_mono(d)\n")
-    print("| delay | bandwidth (Hz) | g_mono | g_crit | " + " | ".join(f"g = {x:g}" for x in GAINS) + " |")
-    print("|---|---|---|---|" + "---|" * len(GAINS))
+    kappa, velocity = surface_slope(controller), ("true" if sc.sensor is None else sc.sensor.velocity)
+    print(f"g_crit: the s-only map; with κ: the map with the surface's slope κ = {kappa:.3g} 1/s (κT = {kappa * T:.3g}) "
+          f"and the {velocity} velocity\n")
+    print("| delay | bandwidth (Hz) | g_mono | g_crit | g_crit with κ | " + " | ".join(f"g = {x:g}" for x in GAINS) + " |")
+    print("|---|---|---|---|---|" + "---|" * len(GAINS))
     for d in DELAYS:
         for f in (None, 200.0):
             mono = f"{monotone_gain(d):.3g}" if f is None else "-"
@@ -168,8 +182,9 @@ def main():
                 status, _, chatter, _ = run(sc, dataclasses.replace(controller, s0=s0_star / x), sim,
                                             Actuator(delay=d, bandwidth_hz=f))
                 cells.append(f"{chatter:.2g}" if status == "ok" else status)
-            print(f"| {d} | {'none' if f is None else f'{f:g}'} | {mono} | {critical_gain(Actuator(delay=d, bandwidth_hz=f), T):.3g} | "
-                  + " | ".join(cells) + " |")
+            act = Actuator(delay=d, bandwidth_hz=f)
+            print(f"| {d} | {fmt_f(f)} | {mono} | {critical_gain(act, T):.3g} | "
+                  f"{critical_gain(act, T, kappa, velocity):.3g} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -261,3 +261,136 @@ def test_example_loop_runs_the_hardware_blocks_like_simulate(tmp_path):
     plain = build({k: v for k, v in doc.items() if k not in ("actuator",)}).run(keep_every=1)
     assert q_final == pytest.approx(result.q[-1], abs=1e-9)
     assert abs(q_final - plain.q[-1]).max() > 1e-6  # the blocks changed the run
+
+
+# -- the boundary-layer rule under delay and a torque loop (fxsmc.tune.rule, docs/hardware.md) ------
+
+
+def _sampled_loop(g, actuator, T, kappa, velocity, x0, periods, substeps=400):
+    """The loop of :func:`rule.loop_matrix` run directly: the law sampled every T, its command
+    w_j = -κ ė_m - (g/T)(ė_m + κ e_j) delayed d periods, the torque loop and the error integrated
+    by RK4 in small steps. Returns [ė, e] at each sample."""
+    e, de, a, e_prev = x0["e"], x0["de"], 0.0, x0["e"] - x0["dif"]
+    line = [0.0] * actuator.delay  # w_{j-1}, ..., w_{j-d}
+    omega, h = actuator.lag_rate, T / substeps
+    out = []
+    for _ in range(periods):
+        out.append((de, e))
+        de_m = de if velocity == "true" else (e - e_prev) / T
+        w = -kappa * de_m - (g / T) * (de_m + kappa * e)
+        line = [w] + line
+        c = line.pop()  # w_{j-d}
+
+        def f(y):  # y = (e, ė, a): ë = a (or c without a torque loop), ȧ = ω (c - a)
+            return np.array([y[1], y[2] if omega else c, omega * (c - y[2]) if omega else 0.0])
+
+        y, e_prev = np.array([e, de, a]), e
+        for _ in range(substeps):
+            k1 = f(y)
+            k2 = f(y + 0.5 * h * k1)
+            k3 = f(y + 0.5 * h * k2)
+            k4 = f(y + h * k3)
+            y = y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+        e, de, a = y
+    return np.array(out)
+
+
+@pytest.mark.parametrize("delay, bandwidth_hz, velocity", [(0, None, "true"), (2, None, "difference"),
+                                                           (1, 200.0, "true"), (3, 50.0, "difference")])
+def test_the_rule_s_loop_matrix_is_the_sampled_loop_run_directly(delay, bandwidth_hz, velocity):
+    """Powers of loop_matrix (exact over each period) against the same loop integrated by RK4."""
+    from fxsmc.tune.rule import loop_matrix
+
+    T, g, kappa = 5e-3, 0.3, 15.0
+    act = Actuator(delay=delay, bandwidth_hz=bandwidth_hz)
+    x0 = dict(e=0.01, de=-0.02, dif=-0.02 * T)
+    direct = _sampled_loop(g, act, T, kappa, velocity, x0, periods=40)
+    M = loop_matrix(g, act, T, kappa, velocity)
+    names = ["de"] + (["dif"] if velocity == "difference" else []) + (["a"] if bandwidth_hz else [])
+    names += [f"w{k}" for k in range(1, delay + 1)] + ["e"]
+    x = np.array([x0.get(n, 0.0) for n in names])
+    mapped = []
+    for _ in range(40):
+        mapped.append((x[0], x[-1]))
+        x = M @ x
+    np.testing.assert_allclose(np.array(mapped), direct, rtol=0, atol=1e-11)
+    assert np.abs(direct).max() > 1e-3  # the run moved
+
+
+def test_the_rule_s_critical_gain_is_the_closed_form_without_surface_or_torque_loop():
+    """Bisection on the spectral radius against g_crit(d) = 2 sin(π / (2 (2d + 1))), and
+    delay_margin against the delays that closed form allows."""
+    from fxsmc.tune.rule import critical_gain, delay_margin
+
+    closed = [2.0 * math.sin(math.pi / (2.0 * (2 * d + 1))) for d in range(40)]
+    for d, g_crit in enumerate(closed[:8]):
+        assert critical_gain(Actuator(delay=d), 1e-3) == pytest.approx(g_crit, rel=1e-9)
+    for g in (0.15, 0.3, 0.5, 0.9, 1.5, 2.5):
+        assert delay_margin(g, None, 1e-3) == sum(1 for x in closed if g < x) - 1
+    # a very fast torque loop is the ideal actuator; the surface's slope lowers g_crit
+    assert critical_gain(Actuator(delay=2, bandwidth_hz=1e6), 1e-3) == pytest.approx(closed[2], rel=1e-3)
+    assert critical_gain(Actuator(delay=2), 5e-3, surface_slope=20.0) < closed[2]
+
+
+def test_the_surface_slope_is_the_surface_s_derivative_at_zero_error():
+    """κ of fxsmc.tune.rule against a central difference of eqs. (25) and (27) (fxsmc.surfaces)."""
+    from fxsmc import FixedTSMC
+    from fxsmc.surfaces import fcfsm_surface, fixed_tsm_surface
+    from fxsmc.tune.rule import surface_slope
+
+    h, q = 1e-7, 2.5  # q = 2.5: the K2 term's slope q h^(q-1) at the difference's step is negligible
+    law = FCFSMC(p=0.6, q=q, delta=0.07, K1=2.8, K2=1.4)
+    fd = (fcfsm_surface(h, 0.0, 2.8, 1.4, 0.6, q, 0.07) - fcfsm_surface(-h, 0.0, 2.8, 1.4, 0.6, q, 0.07)) / (2 * h)
+    assert surface_slope(law) == pytest.approx(float(fd), rel=1e-6)
+    tsm = FixedTSMC(p=0.5, q=q, delta1=0.02, K1=1.5, K2=1.4)
+    fd = (fixed_tsm_surface(h, 0.0, 1.5, 1.4, 0.5, q, 0.02) - fixed_tsm_surface(-h, 0.0, 1.5, 1.4, 0.5, q, 0.02)) / (2 * h)
+    assert surface_slope(tsm) == pytest.approx(float(fd), rel=1e-6)
+
+
+def _chattering(scenario, controller, actuator):
+    """Mean |Δτ| per control period over the last quarter of the scenario's run, worst joint."""
+    sim = dict(scenario.simulation, keep_every=1)
+    r = simulate(scenario.plant, controller, scenario.reference, scenario.disturbance, sensor=scenario.sensor,
+                 actuator=actuator, raise_on_divergence=False, **sim)
+    tau = r.tau[:: int(round(sim["control_period"] / sim["dt"]))]
+    return float(np.abs(np.diff(tau[3 * len(tau) // 4:], axis=0)).mean(axis=0).max())
+
+
+def test_the_rule_predicts_where_the_tuned_gains_lose_stability():
+    """The gains tuned with a one-period delay and a 200 Hz torque loop (examples/tuned_hardware.toml,
+    the Section 5 stand-in, differenced velocity): the rule says they hold their own actuator and
+    first lose the layer at delay d*; the compiled loop is smooth one period before d* and chatters
+    one period after. The s-only map (κ = 0, true velocity) puts d* later, where the loop chatters."""
+    from pathlib import Path
+
+    from fxsmc.scenario import load
+    from fxsmc.tune.rule import layer_stability
+
+    sc = load(Path(__file__).parents[1] / "examples" / "tuned_hardware.toml")
+    T, t_final = sc.simulation["control_period"], sc.simulation["t_final"]
+    rule = layer_stability(sc.controller, sc.plant, sc.reference, T, t_final, sc.actuator, sc.sensor)
+    assert rule.stable and rule.delay_margin >= sc.actuator.delay
+    s_only = layer_stability(sc.controller, sc.plant, sc.reference, T, t_final, sc.actuator, surface=False)
+    first = rule.delay_margin + 1
+    assert s_only.delay_margin + 1 > first + 1
+    assert _chattering(sc, sc.controller, Actuator(delay=first - 1)) < 0.5  # the encoder's own, about 0.15
+    assert _chattering(sc, sc.controller, Actuator(delay=first + 1)) > 5.0
+    assert _chattering(sc, sc.controller, Actuator(delay=s_only.delay_margin)) > 5.0
+    # Table 1's s0 = 5e-3 in the same loop: far outside, at any delay
+    table1 = layer_stability(FCFSMC(), sc.plant, sc.reference, T, t_final, sc.actuator, sc.sensor)
+    assert not table1.stable and table1.delay_margin == -1
+
+
+def test_the_rule_refuses_what_it_does_not_model():
+    from fxsmc import SFSMC
+    from fxsmc.tune.rule import critical_gain, layer_stability
+
+    plant, ref = TwoLinkArm.paper_true(), paper_reference()
+    with pytest.raises(ParameterError, match="s0 > 0"):
+        layer_stability(FCFSMC(s0=0.0), plant, ref, 1e-3, 1.0)
+    with pytest.raises(ParameterError, match="FCFSMC and Fixed TSMC"):
+        layer_stability(SFSMC(), plant, ref, 1e-3, 1.0)
+    with pytest.raises(ParameterError, match="velocity filter"):
+        layer_stability(_law(), plant, ref, 1e-3, 1.0, sensor=Sensor(velocity="difference", velocity_cutoff_hz=50.0))
+    with pytest.raises(ParameterError, match="control_period"):
+        critical_gain(Actuator(), 0.0)

@@ -30,6 +30,10 @@ import math
 
 import numpy as np
 
+from .._validation import ParameterError
+from ..controllers.fcfsmc import FixedTimeSMC
+from ..controllers.fixed_tsmc import FixedTSMC
+from ..functions import f_p, fixed_tsm_slope
 from ..simulation.actuator import Actuator
 
 
@@ -53,12 +57,16 @@ def boundary_layer_rule(controller, plant, reference, control_period: float, t_f
     return control_period * lam_max * switching_gain_on_reference(controller, reference, t_final)
 
 
+def _check_law(controller):
+    if not isinstance(controller, FixedTimeSMC):
+        raise ParameterError(f"the rule is for FCFSMC and Fixed TSMC (u of eq. 34, surfaces 25 and 27), "
+                             f"got {type(controller).__name__}")
+
+
 def surface_slope(controller) -> float:
     """κ = ∂s/∂e at e = 0 of the law's surface, the largest over the joints: K1 f^p(0) + K2 h^q(0) for
     FCFSMC (eqs. 17, 20, 25), K1 δ1^(p-1) + 0 for Fixed TSMC (eqs. 26, 27); h^q(0) = 0 since q > 1."""
-    from ..controllers.fixed_tsmc import FixedTSMC
-    from ..functions import f_p, fixed_tsm_slope
-
+    _check_law(controller)
     if isinstance(controller, FixedTSMC):
         slope = float(fixed_tsm_slope(0.0, controller.p, controller.delta1))
     else:
@@ -117,11 +125,11 @@ def critical_gain(actuator: Actuator, control_period: float, surface_slope: floa
     Found by a scan in steps of 2 % (the first unstable gain) then bisection; 0 if unstable at every
     g (a κ T too large for the delay), ``g_max`` if stable up to it."""
     if not (control_period > 0 and math.isfinite(control_period)):
-        raise ValueError(f"control_period must be a finite number > 0, got {control_period!r}")
+        raise ParameterError(f"control_period must be a finite number > 0, got {control_period!r}")
     if velocity not in ("true", "difference"):
-        raise ValueError(f"velocity must be 'true' or 'difference', got {velocity!r}")
+        raise ParameterError(f"velocity must be 'true' or 'difference', got {velocity!r}")
     if not (surface_slope >= 0 and math.isfinite(surface_slope)):
-        raise ValueError(f"surface_slope must be a finite number >= 0, got {surface_slope!r}")
+        raise ParameterError(f"surface_slope must be a finite number >= 0, got {surface_slope!r}")
     args = (actuator, control_period, surface_slope, velocity)
     lo, hi = 0.0, 1e-3
     while spectral_radius(hi, *args) < 1.0:
@@ -176,11 +184,12 @@ def layer_stability(controller, plant, reference, control_period: float, t_final
     (eq. 67) in a loop with ``actuator`` and ``sensor`` (its velocity; None: the true one).
     ``surface=False`` drops the surface's slope (κ = 0: the s-only map of docs/hardware.md)."""
     actuator = Actuator() if actuator is None else actuator
+    _check_law(controller)
     if not controller.s0 > 0:
-        raise ValueError(f"the rule is for a boundary layer s0 > 0 (eq. 67), got s0 = {controller.s0!r}")
+        raise ParameterError(f"the rule is for a boundary layer s0 > 0 (eq. 67), got s0 = {controller.s0!r}")
     velocity = "true" if sensor is None else sensor.velocity
     if sensor is not None and sensor.velocity_cutoff_hz is not None:
-        raise ValueError("the rule does not model the velocity filter ([sensor] velocity_cutoff_hz)")
+        raise ParameterError("the rule does not model the velocity filter ([sensor] velocity_cutoff_hz)")
     s0_star = boundary_layer_rule(controller, plant, reference, control_period, t_final)
     g = s0_star / controller.s0
     kappa = surface_slope(controller) if surface else 0.0
