@@ -35,7 +35,7 @@ def main():
                 ev = problem.evaluate(params, starts)
                 o, c = ev.objectives, ev.constraints
                 big = lambda x, f: "-" if x >= 1e12 else f.format(x)
-                print(f"| {label} | {scenario.rsplit('/', 1)[-1]} | {which} ({len(starts)}) | "
+                print(f"| {label} | {scenario.rsplit('/', 1)[-1]} | {which} ({p.config.starts}) | "
                       f"{big(o['settling_time'], '{:.3f}')} | {big(o['chattering'], '{:.3g}')} | "
                       f"{big(o['peak_torque'], '{:.1f}')} | {c['saturated']:.3g} | {c['unsettled']:.3g} | {ev.feasible} |")
 
