@@ -17,10 +17,14 @@ first-order torque loop a: along each eigenvector of M^-1 one period maps
 
 .. math:: s_{j+1} = s_j - g\,\bar a_j, \qquad g = T \lambda u / s_0 \le s_0^* / s_0,
 
-with ā_j the torque loop's mean over period j (a = c_{j-d} without a loop). The discrete gain
-g = s0*/s0 of a set of gains is stable while g < g_crit(d, f, T) (:func:`critical_gain`); derived
-from the paper's assumptions (eqs. 36-38 bound M^-1 by m2 and the neglected terms by u of eq. 34),
-not from the paper.
+with ā_j the torque loop's mean over period j (a = c_{j-d} without a loop). That map neglects the
+surface's own slope: near e = 0, s ≈ ė + κ e (eq. 25, κ of :func:`surface_slope`), and τ1 (eq. 32)
+cancels κ ė only when applied at once; with a delay κ (ė(t) - ė_{j-d}) is a second loop of gain
+κT. :func:`loop_matrix` keeps e and ė (and a differenced velocity), and g = s0*/s0 is stable while
+g < g_crit(d, f, T, κ, velocity) (:func:`critical_gain`; the s-only map at κ = 0 with the true
+velocity). Derived from the paper's assumptions (eqs. 36-38 bound M^-1 by m2 and the neglected
+terms by u of eq. 34), not from the paper; local: inside the layer near e = 0, not the reaching
+phase (docs/hardware.md measures both).
 """
 
 from __future__ import annotations
