@@ -25,6 +25,8 @@ With ``--gains FILE ...`` (scenarios whose [controller] replaces the gains, e.g.
     python examples/hardware_study.py examples/panda_fcfsmc.toml --period 1e-3 --s0 5e-3 --t-final 2
     python examples/hardware_study.py examples/experiment_fcfsmc.toml --t-final 10 --settling-threshold 1e-2 \
         --gains examples/tuned_ideal.toml examples/tuned_hardware.toml
+    python examples/hardware_study.py examples/panda_fcfsmc.toml --period 1e-3 --s0 5e-3 --t-final 2 \
+        --gains examples/panda_tuned_ideal.toml examples/panda_tuned_hardware.toml
 """
 
 from __future__ import annotations
