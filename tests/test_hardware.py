@@ -1,6 +1,7 @@
 """The hardware blocks between the law and the joint: transport delay, torque-loop bandwidth,
 torque and sensor noise (fxsmc.Actuator, fxsmc.Sensor noise_q / noise_dq / seed), in every path."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -379,6 +380,27 @@ def test_the_rule_predicts_where_the_tuned_gains_lose_stability():
     # Table 1's s0 = 5e-3 in the same loop: far outside, at any delay
     table1 = layer_stability(FCFSMC(), sc.plant, sc.reference, T, t_final, sc.actuator, sc.sensor)
     assert not table1.stable and table1.delay_margin == -1
+
+
+def test_the_rule_with_the_surface_s_slope_predicts_the_stand_in_s_boundary_where_the_s_only_map_fails():
+    """Table 1's gains on the Section 5 stand-in with one period of delay, s0 = s0*/g: smooth at
+    g = 0.8 g_crit (the map with κ and the differenced velocity), chattering at g = 0.8, which the
+    s-only map (g_crit = 1) calls stable."""
+    from pathlib import Path
+
+    from fxsmc.scenario import load
+    from fxsmc.tune.rule import layer_stability
+
+    sc = load(Path(__file__).parents[1] / "examples" / "experiment_fcfsmc.toml")
+    sc = dataclasses.replace(sc, simulation=dict(sc.simulation, t_final=10.0))
+    T, act = sc.simulation["control_period"], Actuator(delay=1)
+    rule = layer_stability(sc.controller, sc.plant, sc.reference, T, 10.0, act, sc.sensor)
+    s_only = layer_stability(sc.controller, sc.plant, sc.reference, T, 10.0, act, surface=False)
+    assert s_only.critical_gain == pytest.approx(1.0, rel=1e-9) and rule.critical_gain < 0.8 < s_only.critical_gain
+    smooth = dataclasses.replace(sc.controller, s0=rule.s0_star / (0.8 * rule.critical_gain))
+    lost = dataclasses.replace(sc.controller, s0=rule.s0_star / 0.8)
+    assert _chattering(sc, smooth, act) < 0.5
+    assert _chattering(sc, lost, act) > 2.0
 
 
 def test_the_rule_refuses_what_it_does_not_model():
