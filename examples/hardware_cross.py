@@ -37,7 +37,8 @@ def main():
                 big = lambda x, f: "-" if x >= 1e12 else f.format(x)
                 print(f"| {label} | {scenario.rsplit('/', 1)[-1]} | {which} ({p.config.starts}) | "
                       f"{big(o['settling_time'], '{:.3f}')} | {big(o['chattering'], '{:.3g}')} | "
-                      f"{big(o['peak_torque'], '{:.1f}')} | {c['saturated']:.3g} | {c['unsettled']:.3g} | {ev.feasible} |")
+                      f"{big(o['peak_torque'], '{:.1f}')} | {c['saturated']:.3g} | {c['unsettled']:.3g} "
+                      f"| {ev.feasible} |")
 
 
 if __name__ == "__main__":

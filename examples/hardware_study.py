@@ -103,7 +103,8 @@ def compare_gains(sc, sets, sim, T):
                 g_crit = critical_gain(act, T, kappa[label], velocity)
                 cells.append(f"{gains[label] / g_crit:.3g}" if g_crit > 0 else "inf")
                 status, settle, chatter, steady = run(sc, c, sim, act, steady_error=True)
-                cells += [fmt_settle(settle), f"{chatter:.3g}", f"{steady:.2g}"] if status == "ok" else [status, "-", "-"]
+                ok = status == "ok"
+                cells += [fmt_settle(settle), f"{chatter:.3g}", f"{steady:.2g}"] if ok else [status, "-", "-"]
             print(f"| {d} | {fmt_f(f)} | " + " | ".join(cells) + " |")
     print(f"\nWhere each set loses stability: chattering (N m/period) against the delay; 'first unstable' is the\n"
           f"first delay above {CHATTER_LIMIT:g} N m/period (measured) or with g >= g_crit (predicted: by the s-only\n"
@@ -122,7 +123,8 @@ def compare_gains(sc, sets, sim, T):
                 cells.append(f"{chatter:.2g}" if status == "ok" else status)
             plain = delay_margin(gains[label], f, T, max_delay=MARGIN_DELAYS[-1]) + 1
             full = delay_margin(gains[label], f, T, kappa[label], velocity, max_delay=MARGIN_DELAYS[-1]) + 1
-            print(f"| {label} | {fmt_f(f)} | {fmt(plain)} | {fmt(full)} | {fmt(measured)} | " + " | ".join(cells) + " |")
+            print(f"| {label} | {fmt_f(f)} | {fmt(plain)} | {fmt(full)} | {fmt(measured)} | "
+                  + " | ".join(cells) + " |")
 
 
 def main():
@@ -172,9 +174,10 @@ def main():
     print("\nWhere the boundary layer loses stability: s0 = s0*/g, chattering (N m/period) measured; predicted\n"
           "stable while g < g_crit(d, f, T); without a torque loop, free of sign flips while g <= g_mono(d)\n")
     kappa, velocity = surface_slope(controller), ("true" if sc.sensor is None else sc.sensor.velocity)
-    print(f"g_crit: the s-only map; with κ: the map with the surface's slope κ = {kappa:.3g} 1/s (κT = {kappa * T:.3g}) "
-          f"and the {velocity} velocity\n")
-    print("| delay | bandwidth (Hz) | g_mono | g_crit | g_crit with κ | " + " | ".join(f"g = {x:g}" for x in GAINS) + " |")
+    print(f"g_crit: the s-only map; with κ: the map with the surface's slope κ = {kappa:.3g} 1/s "
+          f"(κT = {kappa * T:.3g}) and the {velocity} velocity\n")
+    print("| delay | bandwidth (Hz) | g_mono | g_crit | g_crit with κ | "
+          + " | ".join(f"g = {x:g}" for x in GAINS) + " |")
     print("|---|---|---|---|---|" + "---|" * len(GAINS))
     for d in DELAYS:
         for f in (None, 200.0):

@@ -344,7 +344,8 @@ def test_the_surface_slope_is_the_surface_s_derivative_at_zero_error():
     fd = (fcfsm_surface(h, 0.0, 2.8, 1.4, 0.6, q, 0.07) - fcfsm_surface(-h, 0.0, 2.8, 1.4, 0.6, q, 0.07)) / (2 * h)
     assert surface_slope(law) == pytest.approx(float(fd), rel=1e-6)
     tsm = FixedTSMC(p=0.5, q=q, delta1=0.02, K1=1.5, K2=1.4)
-    fd = (fixed_tsm_surface(h, 0.0, 1.5, 1.4, 0.5, q, 0.02) - fixed_tsm_surface(-h, 0.0, 1.5, 1.4, 0.5, q, 0.02)) / (2 * h)
+    fd = (fixed_tsm_surface(h, 0.0, 1.5, 1.4, 0.5, q, 0.02)
+          - fixed_tsm_surface(-h, 0.0, 1.5, 1.4, 0.5, q, 0.02)) / (2 * h)
     assert surface_slope(tsm) == pytest.approx(float(fd), rel=1e-6)
 
 
