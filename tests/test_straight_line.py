@@ -61,6 +61,11 @@ def check_against_pinocchio(robot, kernels, count=20):
         out = np.full(n, np.nan)
         assert kernels.forward(par, q, dq, tau, out, work)
         assert rel(out, pin.aba(model, data, q, dq, tau)) < TOL
+        # a law's model terms (eqs. 31-32) by two RNEA passes: M a + C q̇ + G and M b
+        ya, yb = np.full(n, np.nan), np.full(n, np.nan)
+        kernels.model_terms(par, q, dq, ddq, tau, ya, yb, work)
+        assert rel(ya, pin.rnea(model, data, q, dq, ddq)) < TOL
+        assert rel(yb, (np.triu(M_pin) + np.triu(M_pin, 1).T) @ tau) < TOL
 
 
 @needs_cc
@@ -113,6 +118,11 @@ def test_friction_agrees_with_the_generic_kernels(backend):
         assert rel(a, b) < TOL
         assert kernels.forward(par, q, dq, tau, a, work) and robot_forward(par, q, dq, tau, b, work)
         assert rel(a, b) < TOL
+        ya, yb = np.empty(n), np.empty(n)  # the law's model terms, friction in ya as in the RNEA
+        kernels.model_terms(par, q, dq, ddq, tau, ya, yb, work)
+        robot_inverse(par, q, dq, ddq, b, work)
+        assert rel(ya, b) < TOL
+        assert rel(yb, want[0] @ tau) < TOL
 
 
 def test_structure_folds_kinematics_and_reads_inertia():
@@ -228,3 +238,66 @@ def test_batch_over_payloads_reads_the_inertia_of_each_run():
     assert np.allclose(a.mae, b.mae, rtol=1e-8, atol=0)
     assert np.allclose(a.torque_max, b.torque_max, rtol=1e-8, atol=1e-12)
     assert not np.allclose(a.mae[0], a.mae[2], rtol=1e-3)  # the payloads did change the runs
+
+
+def test_loop_paths_agree_model_terms_by_rnea_and_aba():
+    """The robot's default in the loop (the law split at its model terms, evaluated by two RNEA
+    passes, and q̈ by ABA) against M0 formed for the whole law and q̈ by the terms and a Cholesky
+    solve, on one compiled loop: the same run to rounding, torque parts included (the recorded
+    τ0, τ1, τ2 are the same quantities either way)."""
+    from fxsmc.metrics import new_accumulator
+    from fxsmc.plugins import law_functions, plant_functions
+    from fxsmc.simulation import _loop
+    from fxsmc.simulation._system import new_workspace, record_width
+    from fxsmc.simulation.simulate import prepare_run
+
+    panda, law = _panda_and_law("straight")
+    kernels = panda.straight_kernels()
+    run = prepare_run(panda, law, REFERENCE, q0=Q0, t_final=0.05, dt=1e-4)
+    fast = run.system
+    assert fast.law.split and fast.model.has_model_terms and fast.plant.has_forward
+    matrix = fast._replace(law=fast.law._replace(**law_functions(type(law).kernel)._asdict()),
+                           plant=fast.plant._replace(**plant_functions(kernels.terms)._asdict()),
+                           model=fast.model._replace(**plant_functions(kernels.terms)._asdict()))
+    records = []
+    for system in (fast, matrix):
+        x, n = run.x0.copy(), panda.n
+        out = np.zeros((run.n_samples, record_width(n)))
+        code, done = _loop.run_fixed(system, run.cfg, 0, run.n_samples, run.n_samples - 1, x,
+                                     new_workspace(n, panda.workspace_size(), panda.workspace_size(), 0),
+                                     new_accumulator(n), out)
+        assert code == 0 and done == run.n_samples
+        records.append(out)
+    a, b = records
+    assert np.abs(a[:, 1:1 + 2 * 7] - b[:, 1:1 + 2 * 7]).max() < 1e-12  # q, q̇
+    parts = slice(1 + 5 * 7, None)  # τ and its parts τ0, τ1, τ2
+    assert rel(a[:, parts], b[:, parts]) < 1e-12
+    assert np.abs(a[:, parts]).max() > 1.0  # the law acts
+
+
+def test_split_law_is_the_whole_law():
+    """FCFSMC's two parts around the model terms give the whole kernel's torque and parts, on a
+    robot (the RNEA passes, to rounding) and for eq. (41)'s scalar reading (not split: the whole
+    law runs)."""
+    from fxsmc.controllers.fcfsmc import fixed_time_smc_begin, fixed_time_smc_finish
+    from fxsmc.plugins import IN, LAW_INPUT, LAW_OUTPUT, OUT, SPLIT_A, SPLIT_B, SPLIT_YA, SPLIT_YB, law_scratch_shape
+
+    panda, law = _panda_and_law("straight")
+    assert law.compiled().split
+    assert not dataclasses.replace(law, M0="scalar").compiled().split
+    kernels, nominal = panda.straight_kernels(), panda.nominal()
+    par_m, n = nominal.params(), panda.n
+    work = np.zeros(robot_workspace_size(n))
+    rt = law.realtime()
+    for k, (q, dq, ddq, _) in enumerate(states(panda, 5, 7)):
+        qd, dqd = q + 0.05 * np.sin(k + np.arange(n)), dq * 0.5
+        whole = rt(0.0, q, dq, qd, dqd, ddq).copy(), rt.parts.copy()
+        x, out, W = np.zeros((LAW_INPUT.size, n)), np.zeros((LAW_OUTPUT.size, n)), np.zeros(law_scratch_shape(n))
+        x[IN.q], x[IN.dq], x[IN.q_d], x[IN.dq_d], x[IN.ddq_d] = q, dq, qd, dqd, ddq
+        data = law.compiled()
+        args = (data.par, data.gains, data.state, 0.0, x, np.zeros((n, n)), out, W)
+        assert fixed_time_smc_begin(*args) == 0
+        kernels.model_terms(par_m, q, dq, W[SPLIT_A], W[SPLIT_B], W[SPLIT_YA], W[SPLIT_YB], work)
+        assert fixed_time_smc_finish(*args) == 0
+        assert rel(out[OUT.tau], whole[0]) < 1e-12
+        assert rel(out[OUT.part0:OUT.part2 + 1], whole[1]) < 1e-12

@@ -31,11 +31,26 @@ Plant
 -----
 ``terms(par, q, dq, M, cq, g, work)``, compiled with :data:`PLANT_TERMS_SIGNATURE`, fills
 M(q), C(q, q̇) q̇ and G(q) of eq. (9); forward dynamics is a Cholesky solve of M.
+
+Inside fxsmc (not needed for a user's law or plant)
+---------------------------------------------------
+A plant may also bring, as :class:`PlantFunctions`, its own forward dynamics
+``forward(par, q, dq, f, ddq, work) -> bool`` (:data:`PLANT_FORWARD_SIGNATURE`; q̈ = M^-1 f'
+with f' = f - C q̇ - G; False where M is not positive definite) and, as a nominal model, the
+model terms of a law ``model_terms(par, q, dq, a, b, ya, yb, work)``
+(:data:`MODEL_TERMS_SIGNATURE`): ya = M(q) a + C(q, q̇) q̇ + G(q) and yb = M(q) b, which a
+robot evaluates by two passes of RNEA without forming M. A law that needs M0 only in such
+products is split (:class:`LawFunctions`): where the model has ``model_terms``, ``begin`` (the
+law signature; x's rows cq0 and g0 and M0 are not filled) writes a into ``W[0]`` and b into
+``W[1]``, the loop writes ya into ``W[2]`` and yb into ``W[3]``, and ``finish`` completes ``out``;
+with any other model the loop calls the whole law. The whole law stays what
+:meth:`~fxsmc.controllers.Controller.realtime` and a user's loop call.
 """
 
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 from numba import njit, types
 from numba.experimental.function_type import _get_wrapper_address
@@ -56,6 +71,10 @@ _vec = types.float64[::1]
 _mat = types.float64[:, ::1]
 LAW_SIGNATURE = types.int64(_vec, _mat, _vec, types.float64, _mat, _mat, _mat, _mat)
 PLANT_TERMS_SIGNATURE = types.none(_vec, _vec, _vec, _mat, _vec, _vec, _vec)
+PLANT_FORWARD_SIGNATURE = types.boolean(_vec, _vec, _vec, _vec, _vec, _vec)
+MODEL_TERMS_SIGNATURE = types.none(_vec, _vec, _vec, _vec, _vec, _vec, _vec, _vec)
+#: the rows of W of a split law (LawFunctions): a and b from ``begin``, ya and yb from the loop
+SPLIT_A, SPLIT_B, SPLIT_YA, SPLIT_YB = 0, 1, 2, 3
 
 
 def law_scratch_shape(n: int) -> tuple[int, int]:
@@ -107,9 +126,63 @@ def as_law(dispatcher) -> CompiledFunction:
     return CompiledFunction(dispatcher, LAW_SIGNATURE)
 
 
+class PlantFunctions(NamedTuple):
+    """A plant's compiled functions, the last fields of its ``PlantData``: its terms, and where it
+    has them its own forward dynamics and a law's model terms (placeholders, never called, where
+    not)."""
+
+    terms: CompiledFunction  # PLANT_TERMS_SIGNATURE
+    forward: CompiledFunction  # PLANT_FORWARD_SIGNATURE
+    model_terms: CompiledFunction  # MODEL_TERMS_SIGNATURE
+    has_forward: bool
+    has_model_terms: bool
+
+
+class LawFunctions(NamedTuple):
+    """A law's compiled functions, the last fields of its ``LawData``: ``fn``, the whole law (M0,
+    C0 q̇, G0 given), and, where ``split``, ``begin`` and ``finish`` (see the module's docstring)."""
+
+    fn: CompiledFunction
+    begin: CompiledFunction
+    finish: CompiledFunction
+    split: bool
+
+
+@njit(cache=True, _nrt=False)
+def _no_forward(par, q, dq, f, ddq, work):
+    return False
+
+
+@njit(cache=True, _nrt=False)
+def _no_model_terms(par, q, dq, a, b, ya, yb, work):
+    pass
+
+
+@njit(cache=True, _nrt=False)
+def _no_law(par, gains, state, t, x, M0, out, W):
+    return STATUS_LAW_FAILED
+
+
 @functools.lru_cache(maxsize=None)
-def as_plant_terms(dispatcher) -> CompiledFunction:
-    return CompiledFunction(dispatcher, PLANT_TERMS_SIGNATURE)
+def plant_functions(terms, forward=None, model_terms=None) -> PlantFunctions:
+    """The :class:`PlantFunctions` of compiled kernels (``forward``, ``model_terms`` optional)."""
+    return PlantFunctions(CompiledFunction(terms, PLANT_TERMS_SIGNATURE),
+                          CompiledFunction(_no_forward if forward is None else forward, PLANT_FORWARD_SIGNATURE),
+                          CompiledFunction(_no_model_terms if model_terms is None else model_terms, MODEL_TERMS_SIGNATURE),
+                          forward is not None, model_terms is not None)
+
+
+def as_plant_terms(dispatcher) -> PlantFunctions:
+    """A plant given by its terms function alone (a user's plant): q̈ by Cholesky, the law's
+    model terms from M."""
+    return plant_functions(dispatcher)
+
+
+@functools.lru_cache(maxsize=None)
+def law_functions(whole, begin=None, finish=None) -> LawFunctions:
+    """The :class:`LawFunctions` of a law's kernel and, for a split law, its two parts."""
+    split = begin is not None
+    return LawFunctions(as_law(whole), as_law(begin if split else _no_law), as_law(finish if split else _no_law), split)
 
 
 __all__ = ["LAW_INPUT", "LAW_OUTPUT", "IN", "OUT", "LAW_SIGNATURE", "PLANT_TERMS_SIGNATURE", "law_kernel",

@@ -23,7 +23,8 @@ import numpy as np
 from .._layout import Layout, Rows
 from .._validation import ParameterError, check_choice, check_ordered, positive_diagonal
 from ..plants import Plant, TwoLinkArm
-from ..plugins import IN, LAW_INPUT, LAW_OUTPUT, OUT, CompiledFunction, as_law, law_scratch_shape
+from .._jit import inline_kernel
+from ..plugins import IN, LAW_INPUT, LAW_OUTPUT, OUT, CompiledFunction, law_functions, law_scratch_shape
 
 M0_OPTIONS = ("nominal", "scalar")
 
@@ -35,6 +36,16 @@ class LawData(NamedTuple):
     gains: np.ndarray  # float64[rows, n], the law's ``gain_rows``
     state: np.ndarray  # float64[state_size] (at least one slot), reset at the start of a run
     fn: CompiledFunction  # the kernel
+    # the kernel in two parts around the model terms, where ``split`` (fxsmc.plugins.LawFunctions)
+    begin: CompiledFunction
+    finish: CompiledFunction
+    split: bool
+
+
+@inline_kernel
+def with_state(law, state):
+    """``law`` with its own state array (a batch run's)."""
+    return LawData(law.par, law.gains, state, law.fn, law.begin, law.finish, law.split)
 
 
 @dataclass(frozen=True)
@@ -98,6 +109,8 @@ class Controller(ABC):
     kernel: ClassVar[Any]
     parameters: ClassVar[Layout] = Layout()
     gain_rows: ClassVar[Rows] = Rows()
+    #: (begin, finish): the kernel split at its model terms (fxsmc.plugins.LawFunctions), or None
+    split_kernels: ClassVar[Any] = None
     #: slots of persistent state the law keeps across control instants
     state_size: ClassVar[int] = 0
     #: the admissible ranges of the law's scalar parameters and gains, as it validates them
@@ -121,6 +134,10 @@ class Controller(ABC):
         """The law's per-joint gains by name (the rows of ``gain_rows``), each of length n."""
         return {}
 
+    def uses_split(self) -> bool:
+        """Whether the loop runs the split kernels (``split_kernels``) for this instance."""
+        return self.split_kernels is not None
+
     def initial_state(self) -> np.ndarray:
         """The law's state at the start of a run (zeros by default)."""
         return np.zeros(self.state_size)
@@ -134,7 +151,8 @@ class Controller(ABC):
         par, gains = self.pack()
         state = np.zeros(max(self.state_size, 1))
         state[: self.state_size] = self.initial_state()
-        return LawData(par, gains, state, as_law(type(self).kernel))
+        kernel, split = type(self).kernel, self.split_kernels if self.uses_split() else None
+        return LawData(par, gains, state, *(law_functions(kernel) if split is None else law_functions(kernel, *split)))
 
     def compute(self, t: float, q, dq, q_d, dq_d, ddq_d) -> ControlOutput:
         """Evaluate the law once from a fresh state (allocates; see :meth:`realtime` for a loop)."""

@@ -16,14 +16,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .._jit import kernel
+from .._jit import inline_kernel, kernel
 from .._kinds import STATUS_OK
 from .._layout import Layout, Rows
 from .._validation import check_greater, check_nonnegative, check_open_interval
 from ..functions import _f_p_l, _fixed_tsm, _fixed_tsm_slope, _h_q, _s_p_l, _sig, _sp_coefficients, check_p_delta
 from ..paper import S0, TABLE1
 from ..plants import Plant
-from ..plugins import IN, OUT
+from ..plugins import IN, OUT, SPLIT_A, SPLIT_B, SPLIT_YA, SPLIT_YB
 from ._common import apply_m0_reading, matvec_add, norm, norm_sum
 from .base import Controller, Range, above_one, check_bounds, check_M0, default_model, positive
 
@@ -35,18 +35,16 @@ P = PARAMETERS.index
 G = GAINS.index
 
 
-@kernel
-def fixed_time_smc_law(par, gains, state, t, x, M0, out, W):
-    """Eqs. (30)-(35) and (67) on the FCFSM surface (25), or eq. (70) on the Fixed TSM surface (27)."""
+@inline_kernel
+def _surface_terms(par, gains, x, out, v):
+    """s of the surface (25) or (27), v = (K1 F^p(e) + K2 H^q(e)) ė and τ1's reaching term
+    -K0 Sig^r(s), joint by joint."""
     n = x.shape[1]
-    apply_m0_reading(M0, par[P.M0_scalar])
     q, dq = x[IN.q], x[IN.dq]
-    v = W[0]
     p, qq, delta, r = par[P.p], par[P.q], par[P.delta], par[P.r]
     l1, l2, l3 = par[P.l1], par[P.l2], par[P.l3]
     fcfsm = par[P.surface] == FCFSM_SURFACE
-    s, tau = out[OUT.s], out[OUT.tau]
-    tau0, tau1, tau2 = out[OUT.part0], out[OUT.part1], out[OUT.part2]
+    s, tau1 = out[OUT.s], out[OUT.part1]
     for i in range(n):
         e = q[i] - x[IN.q_d, i]
         de = dq[i] - x[IN.dq_d, i]
@@ -59,10 +57,16 @@ def fixed_time_smc_law(par, gains, state, t, x, M0, out, W):
             fp = _fixed_tsm_slope(e, p, delta)
         s[i] = de + k1 * sp + k2 * _sig(e, qq)  # eq. (25) / (27)
         v[i] = (k1 * fp + k2 * _h_q(e, qq)) * de
-        tau0[i] = x[IN.cq0, i] + x[IN.g0, i]
         tau1[i] = -k0 * _sig(s[i], r)
-    matvec_add(M0, x[IN.ddq_d], tau0, 1.0)  # eq. (31)
-    matvec_add(M0, v, tau1, -1.0)  # eq. (32)
+
+
+@inline_kernel
+def _switching(par, x, out):
+    """τ2 of eqs. (33)-(35) with the boundary layer (67), and τ = τ0 + τ1 + τ2."""
+    n = x.shape[1]
+    q, dq = x[IN.q], x[IN.dq]
+    s, tau = out[OUT.s], out[OUT.tau]
+    tau0, tau1, tau2 = out[OUT.part0], out[OUT.part1], out[OUT.part2]
     gamma = par[P.gamma]
     dq_norm = norm(dq)
     u = (par[P.k] + par[P.b0] + par[P.b1] * norm(q) + par[P.b2] * dq_norm * dq_norm
@@ -71,6 +75,45 @@ def fixed_time_smc_law(par, gains, state, t, x, M0, out, W):
     for i in range(n):
         tau2[i] = -s[i] / denom * u if denom > 0.0 else 0.0
         tau[i] = tau0[i] + tau1[i] + tau2[i]
+
+
+@kernel
+def fixed_time_smc_law(par, gains, state, t, x, M0, out, W):
+    """Eqs. (30)-(35) and (67) on the FCFSM surface (25), or eq. (70) on the Fixed TSM surface (27)."""
+    n = x.shape[1]
+    apply_m0_reading(M0, par[P.M0_scalar])
+    v = W[0]
+    tau0, tau1 = out[OUT.part0], out[OUT.part1]
+    _surface_terms(par, gains, x, out, v)
+    for i in range(n):
+        tau0[i] = x[IN.cq0, i] + x[IN.g0, i]
+    matvec_add(M0, x[IN.ddq_d], tau0, 1.0)  # eq. (31)
+    matvec_add(M0, v, tau1, -1.0)  # eq. (32)
+    _switching(par, x, out)
+    return STATUS_OK
+
+
+@kernel
+def fixed_time_smc_begin(par, gains, state, t, x, M0, out, W):
+    """:func:`fixed_time_smc_law` split at its model terms (fxsmc.plugins.LawFunctions), nominal
+    M0 only: the loop evaluates M0 q̈_d + C0 q̇ + G0 and M0 v of eqs. (31)-(32) from a = q̈_d, b = v
+    without forming M0 (a robot's RNEA), summed as matvec_add sums them."""
+    n = x.shape[1]
+    _surface_terms(par, gains, x, out, W[SPLIT_B])
+    for i in range(n):
+        W[SPLIT_A, i] = x[IN.ddq_d, i]
+    return STATUS_OK
+
+
+@kernel
+def fixed_time_smc_finish(par, gains, state, t, x, M0, out, W):
+    """The rest of :func:`fixed_time_smc_law` after :func:`fixed_time_smc_begin` and the model terms."""
+    n = x.shape[1]
+    tau0, tau1 = out[OUT.part0], out[OUT.part1]
+    for i in range(n):
+        tau0[i] = W[SPLIT_YA, i]  # eq. (31)
+        tau1[i] += -1.0 * W[SPLIT_YB, i]  # eq. (32)
+    _switching(par, x, out)
     return STATUS_OK
 
 
@@ -149,6 +192,8 @@ class FixedTimeSMC(Controller):
     model: Plant = field(default_factory=default_model)
 
     kernel = fixed_time_smc_law
+    #: the kernel split at its model terms (the loop evaluates them by the model's RNEA)
+    split_kernels = (fixed_time_smc_begin, fixed_time_smc_finish)
     c_law = fixed_time_smc_c
     parameters = PARAMETERS
     gain_rows = GAINS
@@ -169,6 +214,11 @@ class FixedTimeSMC(Controller):
         check_M0(self.M0)
         for name, eq in (("K0", "eq. 32"), ("K1", "eq. 25"), ("K2", "eq. 25")):
             self._gain(name, eq)
+
+    def uses_split(self) -> bool:
+        # eq. (41)'s scalar reading replaces M0 in the whole kernel; the nominal M0(q) only
+        # multiplies q̈_d and v there: the products without the matrix
+        return self.M0 == "nominal" and type(self).kernel is fixed_time_smc_law
 
     @property
     def gamma(self) -> float:
@@ -226,4 +276,5 @@ class FCFSMC(FixedTimeSMC):
         return dict(delta=self.delta, l1=l1, l2=l2, l3=l3, b1=self.b1), surface, "eq. (25)"
 
 
-__all__ = ["FCFSMC", "FixedTimeSMC", "fixed_time_smc_law", "fixed_time_smc_c"]
+__all__ = ["FCFSMC", "FixedTimeSMC", "fixed_time_smc_law", "fixed_time_smc_begin", "fixed_time_smc_finish",
+           "fixed_time_smc_c"]

@@ -1,9 +1,10 @@
 """Compiled dispatch from a plant's kind code to its dynamics.
 
-The loop evaluates a plant through a :class:`PlantData` (kind code, packed parameters, and a
-user's compiled terms function for ``PLANT_USER``). The two-link arm has a closed-form forward
-dynamics that is inlined into every integrator stage (it is the inner loop); every other model
-goes through its terms and a Cholesky solve, kept out of line.
+The loop evaluates a plant through a :class:`PlantData` (kind code, packed parameters, and the
+compiled functions of a ``PLANT_USER``, :class:`~fxsmc.plugins.PlantFunctions`). The two-link arm
+has a closed-form forward dynamics that is inlined into every integrator stage (it is the inner
+loop); every other model goes through its own forward dynamics where it brings one (a robot's
+ABA), else its terms and a Cholesky solve, kept out of line.
 
 Adding a built-in model: a kind code in ``fxsmc._kinds``, a branch here, and a
 :class:`~fxsmc.plants.base.Plant` subclass. A user's model needs no edit: see :mod:`fxsmc.plugins`.
@@ -18,7 +19,7 @@ import numpy as np
 from .._jit import inline_kernel, jit, kernel
 from .._kinds import PLANT_TWO_LINK, PLANT_USER
 from .._linalg import solve_spd
-from ..plugins import CompiledFunction, as_plant_terms
+from ..plugins import CompiledFunction, PlantFunctions, as_plant_terms
 from .two_link_kernel import two_link_forward, two_link_terms
 
 
@@ -27,7 +28,20 @@ class PlantData(NamedTuple):
 
     kind: int
     par: np.ndarray  # float64[:], the model's own layout
-    terms: CompiledFunction  # the user's terms function (PLANT_USER), a no-op otherwise
+    # a PLANT_USER's compiled functions (fxsmc.plugins.PlantFunctions, flat: a parallel loop
+    # cannot take a tuple inside a tuple), placeholders otherwise
+    terms: CompiledFunction
+    forward: CompiledFunction
+    model_terms: CompiledFunction
+    has_forward: bool
+    has_model_terms: bool
+
+
+@inline_kernel
+def with_parameters(plant, par):
+    """``plant`` with the packed parameters ``par`` (a batch run's own plant)."""
+    return PlantData(plant.kind, par, plant.terms, plant.forward, plant.model_terms, plant.has_forward,
+                     plant.has_model_terms)
 
 
 @kernel
@@ -35,7 +49,7 @@ def _no_terms(par, q, dq, M, cq, g, work):
     """Placeholder terms function of the built-in models (never called)."""
 
 
-def no_terms() -> CompiledFunction:
+def no_terms() -> PlantFunctions:
     return as_plant_terms(_no_terms)
 
 
@@ -59,13 +73,15 @@ def plant_terms(plant, q, dq, M, cq, g, work):
 
 @inline_kernel
 def plant_forward(plant, q, dq, f, ddq, M, cq, g, L, work):
-    """q̈ = M(q)^-1 (f - C q̇ - G): closed form where the model has one, else from
-    :func:`plant_terms` and a Cholesky solve (M, cq, g, L, work are scratch). False if M is
-    not positive definite."""
+    """q̈ = M(q)^-1 (f - C q̇ - G): closed form where the model has one, else the plant's own
+    forward dynamics where it brings one (a robot's ABA), else from :func:`plant_terms` and a
+    Cholesky solve (M, cq, g, L, work are scratch). False if M is not positive definite."""
     if plant.kind == PLANT_TWO_LINK:
         return two_link_forward(plant.par, q, dq, f, ddq)
-    # a robot arrives as PLANT_USER with its terms function (RobotArm.compiled): no robot kernel
-    # is compiled into the loop, which then compiles in half the time for every plant
+    # a robot arrives as PLANT_USER with its functions (RobotArm.compiled): no robot kernel is
+    # compiled into the loop, which then compiles in half the time for every plant
+    if plant.has_forward:
+        return plant.forward(plant.par, q, dq, f, ddq, work)
     return _forward_from_terms(plant, q, dq, f, ddq, M, cq, g, L, work)
 
 

@@ -34,7 +34,7 @@ class Plant(ABC):
 
     def compiled(self) -> PlantData:
         """The plant as the compiled loop takes it."""
-        return PlantData(self.kind, np.ascontiguousarray(self.params(), dtype=float), no_terms())
+        return PlantData(self.kind, np.ascontiguousarray(self.params(), dtype=float), *no_terms())
 
     def terms_function(self):
         """``f(q, dq, M, cq, g, work)`` filling M, C q̇ and G in place: the allocation-free call

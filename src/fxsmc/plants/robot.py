@@ -330,7 +330,7 @@ class RobotArm(Plant):
         from ._dispatch import PlantData
 
         kernels = self.straight_kernels()
-        return PlantData(PLANT_USER, self._par, as_plant_terms(robot_terms) if kernels is None else kernels.terms_function)
+        return PlantData(PLANT_USER, self._par, *(as_plant_terms(robot_terms) if kernels is None else kernels.functions))
 
     # --- dynamics (the compiled kernels) --------------------------------------------------------
     def workspace_size(self) -> int:

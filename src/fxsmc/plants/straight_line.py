@@ -283,9 +283,9 @@ def rnea_backward(c: Graph, arm: Arm, X, F):
     return tau
 
 
-def rnea(c: Graph, arm: Arm, X, velocity: bool, acceleration: bool, gravity: bool):
+def rnea(c: Graph, arm: Arm, X, velocity: bool, acceleration: bool, gravity: bool, ddq: str = "ddq"):
     """τ = RNEA(q, q̇ or 0, q̈ or 0) with or without gravity (rigid_body._rnea): armature on the
-    acceleration, friction not."""
+    acceleration, friction not; ``ddq`` names the acceleration's array."""
     V, A, F = [], [], []
     base = tuple(-g for g in arm.gravity) + (0.0,) * 3 if gravity else (0.0,) * 6
     for i in range(arm.n):
@@ -296,7 +296,7 @@ def rnea(c: Graph, arm: Arm, X, velocity: bool, acceleration: bool, gravity: boo
             v, bias = _velocity_step(c, arm, i, v)
             a = tuple(c.add(x, y) for x, y in zip(a, bias))
         if acceleration:
-            a = tuple(c.add(x, y) for x, y in zip(a, _subspace(c, arm, i, f"ddq[{i}]")))
+            a = tuple(c.add(x, y) for x, y in zip(a, _subspace(c, arm, i, f"{ddq}[{i}]")))
         V.append(v)
         A.append(a)
         f = inertia_times(c, arm, i, a)
@@ -307,7 +307,7 @@ def rnea(c: Graph, arm: Arm, X, velocity: bool, acceleration: bool, gravity: boo
         F.append(f)
     tau = rnea_backward(c, arm, X, F)
     if acceleration:
-        tau = [c.add(tau[i], c.mul(arm.armature[i], f"ddq[{i}]")) for i in range(arm.n)]
+        tau = [c.add(tau[i], c.mul(arm.armature[i], f"{ddq}[{i}]")) for i in range(arm.n)]
     return tau
 
 
@@ -515,6 +515,21 @@ def inverse_graph(arm: Arm) -> Graph:
     return c
 
 
+def model_terms_graph(arm: Arm) -> Graph:
+    """``model_terms(q, dq, a, b) -> ya, yb``: ya = M a + C q̇ + τ_f + G and yb = M b, by two RNEA
+    passes over the same placements (one RNEA with acceleration a, one with b and neither velocity
+    nor gravity): a law's model terms, eqs. (31)-(32), without forming M."""
+    c = Graph()
+    X = placements(c, arm)
+    ya = rnea(c, arm, X, True, True, True, "a")
+    yb = rnea(c, arm, X, False, True, False, "b")
+    for i in range(arm.n):
+        c.out(("ya", i), c.add(ya[i], friction(c, arm, i)))
+    for i in range(arm.n):
+        c.out(("yb", i), yb[i])
+    return c
+
+
 def forward_graph(arm: Arm) -> Graph:
     """``forward(q, dq, f) -> ddq``: ABA (rigid_body.robot_forward)."""
     c = Graph()
@@ -524,4 +539,4 @@ def forward_graph(arm: Arm) -> Graph:
     return c
 
 
-__all__ = ["Graph", "Arm", "terms_graph", "gravity_graph", "inverse_graph", "forward_graph", "BINARY"]
+__all__ = ["Graph", "Arm", "terms_graph", "gravity_graph", "inverse_graph", "model_terms_graph", "forward_graph", "BINARY"]

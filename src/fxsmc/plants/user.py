@@ -52,4 +52,4 @@ class UserPlant(Plant):
         return lambda q, dq, M, cq, g, work: fn(par, q, dq, M, cq, g, work)
 
     def compiled(self) -> PlantData:
-        return PlantData(self.kind, self.parameters, self._compiled)
+        return PlantData(self.kind, self.parameters, *self._compiled)  # plugins.PlantFunctions

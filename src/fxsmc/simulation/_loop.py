@@ -37,7 +37,7 @@ from .._kinds import (INTEGRATOR_EULER, SIGNAL_ZERO, STATUS_LAW_FAILED, STATUS_L
                       STATUS_TORQUE_NONFINITE, VELOCITY_TRUE)
 from ..metrics import control_update, metrics_update
 from ..plants._dispatch import plant_forward, plant_terms
-from ..plugins import IN, OUT
+from ..plugins import IN, OUT, SPLIT_A, SPLIT_B, SPLIT_YA, SPLIT_YB
 from ..signals import signal_eval
 from ._noise import CHANNEL_DQ, CHANNEL_Q, CHANNEL_TAU, draw
 from ._stages import explicit_step
@@ -77,10 +77,20 @@ def _control(sys_, t, ws):
     for i in range(n):
         if not (math.isfinite(x[IN.q_d, i]) and math.isfinite(x[IN.dq_d, i]) and math.isfinite(x[IN.ddq_d, i])):
             return STATUS_REFERENCE_NONFINITE
-    plant_terms(sys_.model, x[IN.q], x[IN.dq], ws.M0, x[IN.cq0], x[IN.g0], ws.model_work)
-    law = sys_.law
-    if law.fn(law.par, law.gains, law.state, t, x, ws.M0, ws.y_law, ws.W) != STATUS_OK:
-        return STATUS_LAW_FAILED
+    law, model, W = sys_.law, sys_.model, ws.W
+    if law.split and model.has_model_terms:
+        # the law in two parts around the model's terms (plugins.LawFunctions): a robot's
+        # M0 q̈_d + C0 q̇ + G0 and M0 v by two RNEA passes, M0 not formed
+        if law.begin(law.par, law.gains, law.state, t, x, ws.M0, ws.y_law, W) != STATUS_OK:
+            return STATUS_LAW_FAILED
+        model.model_terms(model.par, x[IN.q], x[IN.dq], W[SPLIT_A], W[SPLIT_B], W[SPLIT_YA], W[SPLIT_YB],
+                                ws.model_work)
+        if law.finish(law.par, law.gains, law.state, t, x, ws.M0, ws.y_law, W) != STATUS_OK:
+            return STATUS_LAW_FAILED
+    else:
+        plant_terms(sys_.model, x[IN.q], x[IN.dq], ws.M0, x[IN.cq0], x[IN.g0], ws.model_work)
+        if law.fn(law.par, law.gains, law.state, t, x, ws.M0, ws.y_law, W) != STATUS_OK:
+            return STATUS_LAW_FAILED
     tau_max = sys_.tau_max
     for i in range(n):
         c = ws.y_law[OUT.tau, i]

@@ -22,10 +22,10 @@ from .._jit import jit
 from .._kinds import INTEGRATOR_DOPRI5, INTEGRATOR_EULER, INTEGRATOR_RK4, STATUS_OK, VELOCITY_TRUE
 from .._validation import ParameterError
 from ..controllers import Controller
-from ..controllers.base import LawData
+from ..controllers.base import with_state
 from ..metrics import Metrics, new_accumulator
 from ..plants import Plant
-from ..plants._dispatch import PlantData
+from ..plants._dispatch import with_parameters
 from ..signals import Signal, SignalData
 from . import _lanes, _loop
 from ._noise import stream_key
@@ -78,7 +78,7 @@ class BatchResult:
 def _system_of_run(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, r, seed, run):
     """Run r's closed loop: its own plant parameters, law state, disturbance and noise stream (that
     of the batch's run index ``run``), the rest shared."""
-    return System(PlantData(plant.kind, plant_pars[r], plant.terms), model, LawData(law.par, law.gains, states[r], law.fn),
+    return System(with_parameters(plant, plant_pars[r]), model, with_state(law, states[r]),
                   reference, SignalData(dist_kind, dist_pars[r]), tau_max, stream_key(seed, run))
 
 
