@@ -132,7 +132,7 @@ def _generator_stamp() -> str:
 #: Panda's ABA a third smaller and the loop 0.89 times as long; Numba compiles for the host too),
 #: no contraction into fused multiply-adds (results stay those of the generic kernels' IEEE
 #: operations, to rounding); without -march=native where the compiler refuses it
-C_FLAGS = ("-O2",)
+C_FLAGS = ("-O2", "-march=native", "-ffp-contract=off")
 
 
 @functools.cache
@@ -231,7 +231,7 @@ class StraightKernels:
         Cholesky solve, and against M0 formed: docs/performance.md, round 2)."""
         from ..plugins import plant_functions
 
-        return plant_functions(self.terms, None, self.model_terms)
+        return plant_functions(self.terms, self.forward, self.model_terms)
 
 
 def _write_whole(path: Path, text: str) -> None:
