@@ -285,6 +285,7 @@ def test_split_law_is_the_whole_law():
     panda, law = _panda_and_law("straight")
     assert law.compiled().split
     assert not dataclasses.replace(law, M0="scalar").compiled().split
+    assert not FCFSMC().compiled().split  # the two-link arm's model has no model terms: the whole law
     kernels, nominal = panda.straight_kernels(), panda.nominal()
     par_m, n = nominal.params(), panda.n
     work = np.zeros(robot_workspace_size(n))

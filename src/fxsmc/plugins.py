@@ -140,7 +140,8 @@ class PlantFunctions(NamedTuple):
 
 class LawFunctions(NamedTuple):
     """A law's compiled functions, the last fields of its ``LawData``: ``fn``, the whole law (M0,
-    C0 q̇, G0 given), and, where ``split``, ``begin`` and ``finish`` (see the module's docstring)."""
+    C0 q̇, G0 given), or, where ``split``, ``begin`` and ``finish`` (see the module's docstring);
+    placeholders that return ``STATUS_LAW_FAILED`` stand in for the others."""
 
     fn: CompiledFunction
     begin: CompiledFunction
@@ -180,9 +181,11 @@ def as_plant_terms(dispatcher) -> PlantFunctions:
 
 @functools.lru_cache(maxsize=None)
 def law_functions(whole, begin=None, finish=None) -> LawFunctions:
-    """The :class:`LawFunctions` of a law's kernel and, for a split law, its two parts."""
-    split = begin is not None
-    return LawFunctions(as_law(whole), as_law(begin if split else _no_law), as_law(finish if split else _no_law), split)
+    """The :class:`LawFunctions` of a law's kernel, or of its two parts for a split law (whose
+    loop never calls the whole kernel: only what runs is compiled, a placeholder stands in)."""
+    if begin is None:
+        return LawFunctions(as_law(whole), as_law(_no_law), as_law(_no_law), False)
+    return LawFunctions(as_law(_no_law), as_law(begin), as_law(finish), True)
 
 
 __all__ = ["LAW_INPUT", "LAW_OUTPUT", "IN", "OUT", "LAW_SIGNATURE", "PLANT_TERMS_SIGNATURE", "law_kernel",

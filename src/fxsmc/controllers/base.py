@@ -151,7 +151,9 @@ class Controller(ABC):
         par, gains = self.pack()
         state = np.zeros(max(self.state_size, 1))
         state[: self.state_size] = self.initial_state()
-        kernel, split = type(self).kernel, self.split_kernels if self.uses_split() else None
+        # split only for a model with model terms (a robot): the parts compile only where they run
+        use = self.uses_split() and self.model.compiled().has_model_terms
+        kernel, split = type(self).kernel, self.split_kernels if use else None
         return LawData(par, gains, state, *(law_functions(kernel) if split is None else law_functions(kernel, *split)))
 
     def compute(self, t: float, q, dq, q_d, dq_d, ddq_d) -> ControlOutput:

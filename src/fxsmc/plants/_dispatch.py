@@ -80,15 +80,15 @@ def plant_forward(plant, q, dq, f, ddq, M, cq, g, L, work):
         return two_link_forward(plant.par, q, dq, f, ddq)
     # a robot arrives as PLANT_USER with its functions (RobotArm.compiled): no robot kernel is
     # compiled into the loop, which then compiles in half the time for every plant
-    if plant.has_forward:
-        return plant.forward(plant.par, q, dq, f, ddq, work)
-    return _forward_from_terms(plant, q, dq, f, ddq, M, cq, g, L, work)
+    return _forward_general(plant, q, dq, f, ddq, M, cq, g, L, work)
 
 
 @kernel
-def _forward_from_terms(plant, q, dq, f, ddq, M, cq, g, L, work):
+def _forward_general(plant, q, dq, f, ddq, M, cq, g, L, work):
     """The general path of :func:`plant_forward`, kept out of line: inlined at every integrator
     stage it would multiply the compile time for models that have a closed form."""
+    if plant.has_forward:
+        return plant.forward(plant.par, q, dq, f, ddq, work)
     plant_terms(plant, q, dq, M, cq, g, work)
     n = q.shape[0]
     for i in range(n):

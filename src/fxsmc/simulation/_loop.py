@@ -66,6 +66,18 @@ def _accel(sys_, t, q, dq, tau, ddq, ws):
     return plant_forward(sys_.plant, q, dq, f, ddq, ws.M, v[0], v[1], ws.L, ws.plant_work)
 
 
+@kernel
+def _split_law(sys_, t, ws):
+    """The law in two parts around the model's terms (plugins.LawFunctions): a robot's
+    M0 q̈_d + C0 q̇ + G0 and M0 v of eqs. (31)-(32) by two RNEA passes, M0 not formed. Out of
+    line: one copy for the loop's three control sites."""
+    law, model, x, W = sys_.law, sys_.model, ws.x_law, ws.W
+    if law.begin(law.par, law.gains, law.state, t, x, ws.M0, ws.y_law, W) != STATUS_OK:
+        return STATUS_LAW_FAILED
+    model.model_terms(model.par, x[IN.q], x[IN.dq], W[SPLIT_A], W[SPLIT_B], W[SPLIT_YA], W[SPLIT_YB], ws.model_work)
+    return law.finish(law.par, law.gains, law.state, t, x, ws.M0, ws.y_law, W)
+
+
 @inline_kernel
 def _control(sys_, t, ws):
     """Evaluate the law at time t on the measured state in ws.x_law (rows q, q̇); write the
@@ -77,19 +89,13 @@ def _control(sys_, t, ws):
     for i in range(n):
         if not (math.isfinite(x[IN.q_d, i]) and math.isfinite(x[IN.dq_d, i]) and math.isfinite(x[IN.ddq_d, i])):
             return STATUS_REFERENCE_NONFINITE
-    law, model, W = sys_.law, sys_.model, ws.W
-    if law.split and model.has_model_terms:
-        # the law in two parts around the model's terms (plugins.LawFunctions): a robot's
-        # M0 q̈_d + C0 q̇ + G0 and M0 v by two RNEA passes, M0 not formed
-        if law.begin(law.par, law.gains, law.state, t, x, ws.M0, ws.y_law, W) != STATUS_OK:
-            return STATUS_LAW_FAILED
-        model.model_terms(model.par, x[IN.q], x[IN.dq], W[SPLIT_A], W[SPLIT_B], W[SPLIT_YA], W[SPLIT_YB],
-                                ws.model_work)
-        if law.finish(law.par, law.gains, law.state, t, x, ws.M0, ws.y_law, W) != STATUS_OK:
+    law = sys_.law
+    if law.split and sys_.model.has_model_terms:
+        if _split_law(sys_, t, ws) != STATUS_OK:
             return STATUS_LAW_FAILED
     else:
         plant_terms(sys_.model, x[IN.q], x[IN.dq], ws.M0, x[IN.cq0], x[IN.g0], ws.model_work)
-        if law.fn(law.par, law.gains, law.state, t, x, ws.M0, ws.y_law, W) != STATUS_OK:
+        if law.fn(law.par, law.gains, law.state, t, x, ws.M0, ws.y_law, ws.W) != STATUS_OK:
             return STATUS_LAW_FAILED
     tau_max = sys_.tau_max
     for i in range(n):
