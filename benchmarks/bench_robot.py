@@ -7,6 +7,9 @@ its baseline measured in this run.
    cost of a trivial Pinocchio call;
 2. FCFSMC, RK4 at dt = 1e-5, projected to a 5 s run: ``fxsmc.simulate`` with the straight-line
    dynamics and with the generic ones, a Python loop over Pinocchio's ABA, and MuJoCo;
+   and, on one compiled loop, the robot's paths against each other (round 2): the law's model
+   terms by M0 formed or by two RNEA passes (the law split at eqs. 31-32), q̈ by the terms and a
+   Cholesky solve or by ABA through the plant's forward pointer;
 3. a hand-written Numba RK4 loop over the generic kernels (what the loop costs without fxsmc's
    loop around it);
 4. a first FCFSMC run in a fresh process with an empty NUMBA_CACHE_DIR, straight-line and
@@ -254,6 +257,57 @@ def fcfsmc_engines(robot, q0, steps) -> dict:
     return {"straight": base * 5.0 / t_final, "generic": times["generic"] * 5.0 / t_final}
 
 
+def loop_paths(robot, q0, steps, repeat=7) -> dict:
+    """The Panda's FCFSMC run on one compiled loop (fxsmc.simulation._loop.run_fixed) with the law
+    whole (M0 formed by the terms) or split at its model terms (two RNEA passes), and q̈ by the
+    terms and a Cholesky solve or by ABA: best-of-``repeat`` thread CPU time per step (the paths
+    interleaved, so that the machine's load falls on all of them), and the final states' spread."""
+    from fxsmc import FCFSMC
+    from fxsmc.metrics import new_accumulator
+    from fxsmc.plugins import law_functions, plant_functions
+    from fxsmc.references import sine_reference
+    from fxsmc.simulation import _loop
+    from fxsmc.simulation._system import new_workspace, record_width
+    from fxsmc.simulation.simulate import prepare_run
+
+    ref = sine_reference([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8], [0.3, 0.2, 0.3, 0.2, 0.3, 0.2, 0.3],
+                         [1.0, 0.8, 1.2, 0.9, 1.1, 0.7, 1.3])
+    law = FCFSMC(model=robot.nominal(), b0=15.0, m1=0.9, m2=1.1)
+    run = prepare_run(robot, law, ref, q0=q0, t_final=steps * DT, dt=DT)
+    k, base = robot.straight_kernels(), run.system
+    whole = law_functions(type(law).kernel)._asdict()
+    paths = {}
+    for law_path in ("M0 formed", "RNEA, split law"):
+        for forward in ("Cholesky", "ABA"):
+            plant = base.plant._replace(**plant_functions(k.terms, k.forward if forward == "ABA" else None,
+                                                          k.model_terms)._asdict())
+            system = base._replace(plant=plant)
+            if law_path == "M0 formed":
+                system = system._replace(law=base.law._replace(**whole))
+            paths[f"model terms: {law_path:15s} q̈: {forward:8s}"] = system
+    n = robot.n
+    cfg = run.cfg._replace(keep_every=steps)
+
+    def once(system):
+        x, ws = run.x0.copy(), new_workspace(n, robot.workspace_size(), robot.workspace_size(), 0)
+        t = time.thread_time()
+        _loop.run_fixed(system, cfg, 0, steps + 1, steps, x, ws, new_accumulator(n), np.zeros((2, record_width(n))))
+        return time.thread_time() - t, x[0]
+
+    best, finals = {name: np.inf for name in paths}, {}
+    for _ in range(repeat):
+        for name, system in paths.items():
+            sec, finals[name] = once(system)
+            best[name] = min(best[name], sec)
+    first = next(iter(paths))
+    print(f"\nthe robot's paths on one compiled loop, {steps * DT:g} s at dt = {DT:g}, RK4; thread CPU time per step, "
+          f"best of {repeat}, interleaved (round 2; default: the last)")
+    for name in paths:
+        print(f"  {name}  {best[name] / steps * 1e6:6.2f} us/step   5 s run: {best[name] * 5.0 / (steps * DT):6.2f} s   "
+              f"ratio {best[name] / best[first]:5.3f}   final q vs the first {np.abs(finals[name] - finals[first]).max():.1e}")
+    return {name: best[name] * 5.0 / (steps * DT) for name in paths}
+
+
 _FIRST_RUN = ("import time, numpy as np; t=time.perf_counter(); from fxsmc import FCFSMC, simulate, constant_reference; "
               "from fxsmc.plants.robot import RobotArm; r=RobotArm.example('panda'); "
               "simulate(r, FCFSMC(model=r.nominal(), m1=0.9, m2=1.1), constant_reference([0.1]*7), q0=[0.0]*7, t_final=1e-3, dt=1e-4); "
@@ -334,6 +388,7 @@ def main() -> None:
     qd = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8])
     q0 = np.array([0.2, -0.45, 0.1, -2.0, -0.2, 2.15, 0.7])
     projected = fcfsmc_engines(robot, q0.tolist(), steps)
+    paths = loop_paths(robot, q0.tolist(), steps // 2)
 
     compiled_loop(par, nominal.params(), q0.copy(), np.zeros(n), qd, 10, DT, work)  # compile
     t_compiled, _ = best_of(lambda: compiled_loop(par, nominal.params(), q0.copy(), np.zeros(n), qd, steps, DT, work), 3)
@@ -353,6 +408,8 @@ def main() -> None:
     print("\nissue #19, measured here against its goals (the machine's load is not controlled):")
     print(f"  Panda ABA per call            {aba * 1e6:6.2f} us straight-line (generic {per['ABA'][0] * 1e6:.2f})   goal <= 0.4 us")
     print(f"  Panda FCFSMC 5 s, dt 1e-5     {projected['straight']:6.2f} s  (generic {projected['generic']:.2f})       goal <= 1 s")
+    cpu = list(paths.values())
+    print(f"    on one loop, CPU time: {cpu[-1]:.2f} s split law + ABA (the default) against {cpu[0]:.2f} s M0 formed + Cholesky")
     print(f"  first run, empty cache        {first['straight-line'][0]:6.1f} s  (generic {first['generic'][0]:.1f})       goal <= 10 s")
     print(f"  fxsmc bounds, Panda, 2000     {bounds['straight-line']:6.2f} s  (generic {bounds['generic']:.2f})       goal <= 1 s")
 
