@@ -40,11 +40,12 @@ with f' = f - C q̇ - G; False where M is not positive definite) and, as a nomin
 model terms of a law ``model_terms(par, q, dq, a, b, ya, yb, work)``
 (:data:`MODEL_TERMS_SIGNATURE`): ya = M(q) a + C(q, q̇) q̇ + G(q) and yb = M(q) b, which a
 robot evaluates by two passes of RNEA without forming M. A law that needs M0 only in such
-products is split (:class:`LawFunctions`): where the model has ``model_terms``, ``begin`` (the
-law signature; x's rows cq0 and g0 and M0 are not filled) writes a into ``W[0]`` and b into
-``W[1]``, the loop writes ya into ``W[2]`` and yb into ``W[3]``, and ``finish`` completes ``out``;
-with any other model the loop calls the whole law. The whole law stays what
-:meth:`~fxsmc.controllers.Controller.realtime` and a user's loop call.
+products is split (:class:`LawFunctions`) where its model has ``model_terms``
+(:meth:`~fxsmc.controllers.Controller.compiled` decides): ``begin`` (the law signature; x's rows
+cq0 and g0 and M0 are not filled) writes a into ``W[0]`` and b into ``W[1]``, the loop writes ya
+into ``W[2]`` and yb into ``W[3]``, and ``finish`` completes ``out``. With any other model the loop
+calls the whole law, which also stays what :meth:`~fxsmc.controllers.Controller.realtime` and a
+user's loop call.
 """
 
 from __future__ import annotations

@@ -20,10 +20,10 @@ from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 
+from .._jit import inline_kernel
 from .._layout import Layout, Rows
 from .._validation import ParameterError, check_choice, check_ordered, positive_diagonal
 from ..plants import Plant, TwoLinkArm
-from .._jit import inline_kernel
 from ..plugins import IN, LAW_INPUT, LAW_OUTPUT, OUT, CompiledFunction, law_functions, law_scratch_shape
 
 M0_OPTIONS = ("nominal", "scalar")
@@ -35,7 +35,7 @@ class LawData(NamedTuple):
     par: np.ndarray  # float64[:], the law's ``parameters`` layout
     gains: np.ndarray  # float64[rows, n], the law's ``gain_rows``
     state: np.ndarray  # float64[state_size] (at least one slot), reset at the start of a run
-    fn: CompiledFunction  # the kernel
+    fn: CompiledFunction  # the kernel (a placeholder where ``split``)
     # the kernel in two parts around the model terms, where ``split`` (fxsmc.plugins.LawFunctions)
     begin: CompiledFunction
     finish: CompiledFunction
