@@ -33,7 +33,7 @@ def _plant(plant, t: Target, robot_code: str) -> tuple[str, str]:
         what = (f"The true {plant.name} (URDF{', ' + extras if extras else ''}; M by CRBA, C dq + G by RNEA,\n"
                 "   ddq by a Cholesky solve)")
         return plant_model(plant, t, robot_code), what
-    return constants(plant, "plant", t, real="double") + "\n" + forward_function("plant"), "The true two-link arm of eq. (68)"
+    return constants(plant, "plant", t, real="double") + "\n" + forward_function(t, "plant"), "The true two-link arm of eq. (68)"
 
 
 def _quintic(name: str, signal: QuinticSignal, t: Target) -> str:

@@ -63,7 +63,7 @@ def _model(t: Target, model, full: bool, robot_code: str) -> str:
                 + law_model(model, t, full, robot_code))
     return ("/* the nominal model M0, C0, G0 (eq. 11): the two-link arm of eq. (68) */\n"
             + constants(model, "nom", t, fields=FIELDS if full else GRAVITY_FIELDS) + "\n"
-            + (terms_function("nom") if full else "") + gravity_function("nom"))
+            + (terms_function(t, "nom") if full else "") + gravity_function(t, "nom"))
 
 
 def source(t: Target, n: int, description: str, law_consts: str, law_body: str, model, torque_limit,

@@ -1,17 +1,27 @@
-"""The two-link arm of eq. (68) in C: M(q), C(q, q̇) q̇ and G(q) for the law's nominal model,
-and the closed-form forward dynamics for the example's true plant.
+"""The two-link arm of eq. (68) in C, traced from its one Python body: M(q), C(q, q̇) q̇ and G(q)
+for the law's nominal model, and the closed-form forward dynamics for the example's true plant.
 
-Transcribed from :mod:`fxsmc.plants.two_link_kernel` (the same operations in the same order),
-with the arm's parameters (the public fields of :class:`~fxsmc.plants.TwoLinkArm`) written as
+The C functions are the kernels of :mod:`fxsmc.plants.two_link_kernel` (``two_link_terms``,
+``two_link_forward``, which call ``two_link_scalars`` and ``two_link_accel``) run on symbols
+(:mod:`fxsmc.export.trace`) and printed by :func:`fxsmc.export.straight_c.c_body`: the same
+operations in the same order and association, so the C cannot drift from the Python. The arm's
+parameters (the public fields of :class:`~fxsmc.plants.TwoLinkArm`, in the kernel's layout) are
 constants named ``<name>_l1`` etc.
 """
 
 from __future__ import annotations
 
 from ..plants import TwoLinkArm
+from ..plants.straight_line import Graph
+from ..plants.two_link_kernel import PARAMETERS, two_link_forward, two_link_terms
 from ._target import ExportError, Target
+from .straight_c import c_body
+from .trace import Inputs, Outputs, traced
 
-FIELDS = ("l1", "l2", "m1", "m2", "I1", "I2", "g")
+#: the arm's parameters, in the kernel's layout (fields of TwoLinkArm of the same names)
+FIELDS = PARAMETERS.names
+#: the parameters that G(q) depends on (I1, I2 enter M only)
+GRAVITY_FIELDS = ("l1", "l2", "m1", "m2", "g")
 
 
 def check_model(model, what: str):
@@ -29,74 +39,63 @@ def constants(arm: TwoLinkArm, name: str, target: Target, real: str = "real", fi
     return "\n".join(f"static const {real} {name}_{f} = {target.lit(getattr(arm, f))};" for f in fields)
 
 
-#: the parameters that G(q) depends on (I1, I2 enter M only)
-GRAVITY_FIELDS = ("l1", "l2", "m1", "m2", "g")
+def traced_graph(kernel, name: str, inputs: tuple[str, ...], outputs: tuple[str, ...]) -> Graph:
+    """``kernel(par, *inputs, *outputs)`` run on symbols: ``par[k]`` is the constant ``name_<field k>``."""
+    graph = Graph()
+    par = Inputs(graph, lambda k: f"{name}_{FIELDS[k]}")
+    traced(kernel)(par, *(Inputs(graph, a) for a in inputs), *(Outputs(graph, a) for a in outputs))
+    return graph
 
 
-def terms_function(name: str = "nom") -> str:
-    """``nom_terms(q, dq, M, cq, g)``: M(q), C(q, q̇) q̇ and G(q) of eq. (68)."""
+def terms_graph(name: str, gravity_only: bool = False) -> Graph:
+    """``two_link_terms`` traced (outputs M, cq, g), or its G alone."""
+    graph = traced_graph(two_link_terms, name, ("q", "dq"), ("M", "cq", "g"))
+    if gravity_only:  # G alone: the printer drops every node that M and C q̇ needed only
+        graph.outputs = [(key, value) for key, value in graph.outputs if key[0] == "g"]
+    return graph
+
+
+def forward_graph(name: str) -> Graph:
+    """``two_link_forward`` traced (outputs ddq; its check det M > 0)."""
+    return traced_graph(two_link_forward, name, ("q", "dq", "f"), ("ddq",))
+
+
+def terms_function(t: Target, name: str = "nom") -> str:
+    """``nom_terms(q, dq, M, cq, g)``: M(q), C(q, q̇) q̇ and G(q) of eq. (68) in the law's real type."""
+    body = c_body(terms_graph(name), t, "real", {"cos": "fx_cos", "sin": "fx_sin"})
     return f"""
-/* M(q), C(q, dq) dq and G(q) of eq. (68): point masses at the link ends, I1 in M11 and I2 in
-   M22 only, gravity in the plane of the arm with q1 from the horizontal */
+/* M(q), C(q, dq) dq and G(q) of eq. (68), traced from fxsmc.plants.two_link_kernel.two_link_terms:
+   point masses at the link ends, I1 in M11 and I2 in M22 only, gravity in the plane of the arm
+   with q1 from the horizontal */
 static void {name}_terms(const real q[N], const real dq[N], real M[N][N], real cq[N], real g[N])
 {{
-    const real l1 = {name}_l1, l2 = {name}_l2, m1 = {name}_m1, m2 = {name}_m2;
-    const real c2 = fx_cos(q[1]);
-    const real s2 = fx_sin(q[1]);
-    const real a = m2 * l1 * l2;
-    const real c12 = fx_cos(q[0] + q[1]);
-    M[0][0] = (m1 + m2) * l1 * l1 + m2 * l2 * l2 + R(2.0) * a * c2 + {name}_I1;
-    M[0][1] = m2 * l2 * l2 + a * c2;
-    M[1][0] = M[0][1];
-    M[1][1] = m2 * l2 * l2 + {name}_I2;
-    cq[0] = -a * s2 * dq[1] * (R(2.0) * dq[0] + dq[1]);
-    cq[1] = a * s2 * dq[0] * dq[0];
-    g[0] = (m1 + m2) * {name}_g * l1 * fx_cos(q[0]) + m2 * {name}_g * l2 * c12;
-    g[1] = m2 * l2 * {name}_g * c12;
+{body}
 }}
 """
 
 
-def gravity_function(name: str = "nom") -> str:
+def gravity_function(t: Target, name: str = "nom") -> str:
     """``nom_gravity(q, g)``: G(q) of eq. (68) alone (the safe value of a rejected input)."""
+    body = c_body(terms_graph(name, gravity_only=True), t, "real", {"cos": "fx_cos", "sin": "fx_sin"})
     return f"""
-/* G(q) of eq. (68) */
+/* G(q) of eq. (68), traced from fxsmc.plants.two_link_kernel.two_link_terms */
 static void {name}_gravity(const real q[N], real g[N])
 {{
-    const real l1 = {name}_l1, l2 = {name}_l2, m1 = {name}_m1, m2 = {name}_m2;
-    const real c12 = fx_cos(q[0] + q[1]);
-    g[0] = (m1 + m2) * {name}_g * l1 * fx_cos(q[0]) + m2 * {name}_g * l2 * c12;
-    g[1] = m2 * l2 * {name}_g * c12;
+{body}
 }}
 """
 
 
-def forward_function(name: str = "plant") -> str:
+def forward_function(t: Target, name: str = "plant") -> str:
     """``plant_forward(q, dq, f, ddq)``: q̈ = M(q)^-1 (f - C q̇ - G) of eq. (68) in closed form,
-    in double (the example's true plant); returns 0 if M is not positive definite."""
+    in double (the example's true plant, ``t`` a double target); returns 0 if M is not positive
+    definite."""
+    body = c_body(forward_graph(name), t, "double", {"cos": "cos", "sin": "sin"})
     return f"""
-/* ddq = M(q)^-1 (f - C(q, dq) dq - G(q)) of eq. (68) in closed form; 0 if M is singular */
+/* ddq = M(q)^-1 (f - C(q, dq) dq - G(q)) of eq. (68) in closed form, traced from
+   fxsmc.plants.two_link_kernel.two_link_forward; 0 if M is not positive definite */
 static int {name}_forward(const double q[2], const double dq[2], const double f[2], double ddq[2])
 {{
-    const double l1 = {name}_l1, l2 = {name}_l2, m1 = {name}_m1, m2 = {name}_m2;
-    const double q1 = q[0], q2 = q[1], w1 = dq[0], w2 = dq[1];
-    const double c2 = cos(q2);
-    const double s2 = sin(q2);
-    const double a = m2 * l1 * l2;
-    const double b = m2 * l2 * l2;
-    const double m11 = (m1 + m2) * l1 * l1 + b + 2.0 * a * c2 + {name}_I1;
-    const double m12 = b + a * c2;
-    const double m22 = b + {name}_I2;
-    const double c12 = cos(q1 + q2);
-    const double g2 = m2 * l2 * {name}_g * c12;
-    const double g1 = (m1 + m2) * {name}_g * l1 * cos(q1) + g2;
-    const double r1 = f[0] + a * s2 * w2 * (2.0 * w1 + w2) - g1;
-    const double r2 = f[1] - a * s2 * w1 * w1 - g2;
-    const double det = m11 * m22 - m12 * m12;
-    if (!(det > 0.0))
-        return 0;
-    ddq[0] = (m22 * r1 - m12 * r2) / det;
-    ddq[1] = (m11 * r2 - m12 * r1) / det;
-    return 1;
+{body}
 }}
 """
