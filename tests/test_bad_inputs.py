@@ -358,7 +358,8 @@ def test_unknown_tables_are_refused_and_command_tables_declared():
         build({"identify2": {}})
     assert {"controllers", "verify", "tune"} <= set(COMMAND_TABLES)
     assert command_table("controllers").check is not None  # fxsmc.compare declares [controllers.NAME]
-    build({"verify": {"anything": 1}, "tune": {"trials": 3}})  # read by their commands, accepted here
+    # [verify] and [tune] are declared like every table: their keys are checked on reading (tests/test_scenario_tables.py)
+    assert command_table("verify").keys and command_table("tune").keys
 
 
 def test_mujoco_engine_accepts_its_own_integrator():

@@ -56,9 +56,14 @@ class ScenarioError(ParameterError):
 
 NUMBER, INTEGER, STRING, BOOL, NUMBERS, GAIN, TABLE, PATH = ("number", "integer", "string", "bool", "numbers", "gain",
                                                              "table", "path")
+#: kinds of the command tables: a [low, high] range, a list of them (one per joint), a list of strings
+RANGE, RANGES, STRINGS = "range", "ranges", "strings"
 _KIND_WORDS = {NUMBER: "a number", INTEGER: "an integer", STRING: "a string", BOOL: "true or false",
                NUMBERS: "a list of numbers", GAIN: "a number or a list of numbers, one per joint", TABLE: "a table",
-               PATH: "a file name (a non-empty string; relative to the scenario file's folder)"}
+               PATH: "a file name (a non-empty string; relative to the scenario file's folder)",
+               RANGE: "a range [low, high] of two finite numbers",
+               RANGES: "a list of ranges [low, high] of two finite numbers, one per joint",
+               STRINGS: "a list of strings"}
 
 
 @dataclass(frozen=True)
@@ -106,6 +111,9 @@ class Context:
     nominal: Plant | None = None
     default_q0: tuple[float, ...] = ()
     base_dir: Path = field(default_factory=Path)  # relative file names (urdf, reference tables) start here
+    #: for the command tables' checks: the built law and the validated run arguments (Scenario.simulation)
+    controller: Controller | None = None
+    simulation: dict = field(default_factory=dict)
 
 
 def _plant_variant(true: dict, nominal: dict, q0: tuple[float, ...]) -> Variant:
@@ -445,15 +453,22 @@ def build(data: dict, base_dir: str | Path = ".") -> Scenario:
         raise ScenarioError(str(exc)) from None
     if engine == "mujoco":
         _check_mujoco(plant, sim, sensor)
+    settings = _run_settings(run, sim)
+    ctx.controller, ctx.simulation = controller, settings
     for name in COMMAND_TABLES:  # declared keys checked like any table's, then the command's own check
         if name in data:
             table = command_table(name)
             if table.keys is not None:
                 checked(name, data[name], table.keys, ctx)
             if table.check is not None:
-                table.check(data[name], ctx)
+                try:
+                    table.check(data[name], ctx)
+                except ScenarioError:
+                    raise
+                except ParameterError as exc:  # the command's own error class (VerifyError, TuneError): named [table] key
+                    raise ScenarioError(str(exc)) from None
     tables = {name: data[name] for name in COMMAND_TABLES if name in data}
-    return Scenario(plant, controller, reference, disturbance, _run_settings(run, sim), sensor, every, engine, tables,
+    return Scenario(plant, controller, reference, disturbance, settings, sensor, every, engine, tables,
                     tuple(_limit_warnings(plant, reference, run.t0, run.t_final)), data, Path(base_dir), actuator)
 
 
@@ -546,12 +561,17 @@ def _check_value(table: str, key: str, value, spec: Key, ctx: Context) -> None:
           STRING: lambda v: isinstance(v, str), BOOL: lambda v: isinstance(v, bool),
           PATH: lambda v: isinstance(v, str) and v.strip() != "" and "\0" not in v,
           NUMBERS: lambda v: isinstance(v, list) and all(map(_is_number, v)),
-          GAIN: lambda v: isinstance(v, list) and all(map(_is_number, v))}[spec.kind](value)
+          GAIN: lambda v: isinstance(v, list) and all(map(_is_number, v)),
+          RANGE: _is_range, RANGES: lambda v: isinstance(v, list) and all(map(_is_range, v)),
+          STRINGS: lambda v: isinstance(v, list) and all(isinstance(x, str) for x in v)}[spec.kind](value)
     if not ok:
         raise ScenarioError(f"{where} must be {_KIND_WORDS[spec.kind]}, got {_got(value)}")
-    if spec.choices and value not in spec.choices:
-        raise ScenarioError(f"{where} must be one of {', '.join(map(repr, spec.choices))}, got {value!r}")
-    numbers = value if isinstance(value, list) else [value] if spec.kind == NUMBER else []
+    for item in (value if spec.kind == STRINGS else [value]):
+        if spec.choices and item not in spec.choices:
+            raise ScenarioError(f"{where} must {'hold names' if spec.kind == STRINGS else 'be one'} of "
+                                f"{', '.join(map(repr, spec.choices))}, got {item!r}")
+    numbers = (value if spec.kind in (NUMBERS, GAIN, RANGE) else [x for r in value for x in r] if spec.kind == RANGES
+               else [value] if spec.kind == NUMBER else [])
     if any(math.isnan(v) or (math.isinf(v) and not spec.allow_inf) for v in numbers):
         raise ScenarioError(f"{where} must be finite{' or inf' if spec.allow_inf else ''}, got {value!r}")
     if isinstance(value, list) and (spec.per_joint or spec.kind == GAIN) and ctx.n and len(value) != ctx.n:
@@ -560,6 +580,11 @@ def _check_value(table: str, key: str, value, spec: Key, ctx: Context) -> None:
 
 def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _is_range(v) -> bool:
+    """[low, high]: two numbers (finite: checked with every number; low <= high: by the table's own check)."""
+    return isinstance(v, list) and len(v) == 2 and all(map(_is_number, v))
 
 
 def _got(value) -> str:

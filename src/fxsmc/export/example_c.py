@@ -200,20 +200,20 @@ def example_loop(t_law: Target, scenario, description: str, robot_code: str = "s
     """The complete program, for a built :class:`~fxsmc.scenario.Scenario`."""
     t = Target("double", t_law.prefix)
     P, M = t_law.prefix, t_law.macro
-    sim = scenario.simulation
-    dt = float(sim.get("dt", 1e-5))
-    t_final = float(sim.get("t_final", 5.0))
-    integrator = sim.get("integrator", "rk4")
-    period = dt if sim.get("control_period") is None else float(sim["control_period"])
+    sim = scenario.simulation  # the validated run arguments, every default filled in (scenario._run_settings)
+    dt = float(sim["dt"])
+    t_final = float(sim["t_final"])
+    integrator = sim["integrator"]
+    period = dt if sim["control_period"] is None else float(sim["control_period"])
     ctrl_every = int(round(period / dt))
     if ctrl_every < 1 or abs(ctrl_every * dt - period) > 1e-9 * max(period, dt):
         raise ExportError(f"[simulation] control_period must be a positive multiple of dt = {dt:g} s, got {period:g} s")
     n_samples = int(math.floor(t_final / dt + 1e-9)) + 1
-    threshold = float(sim.get("settling_threshold", 1e-4))
-    limit = float(sim.get("divergence_limit", 1e6))
+    threshold = float(sim["settling_threshold"])
+    limit = float(sim["divergence_limit"])
     n = scenario.plant.n
     q0 = [float(v) for v in sim["q0"]]
-    dq0 = [float(v) for v in sim.get("dq0", [0.0] * n)]
+    dq0 = [float(v) for v in sim["dq0"]]
     if len(q0) != n or len(dq0) != n:
         raise ExportError(f"[simulation] q0 and dq0 must have {n} entries, one per joint")
     note = ("semi-implicit Euler" if integrator == "euler" else

@@ -67,8 +67,8 @@ def plan(path: Path, out: Path, *, storage: str | None = None, prefer: str | Non
     """Check the scenario, its [tune] table and the options; build one Problem per law."""
     data = read_scenario(path)
     tune_raw = data.get("tune", {})
-    try:
-        sc = build({k: v for k, v in data.items() if k != "tune"})
+    try:  # with its [tune] table: the reader checks the table's keys like every other table's
+        sc = build(data)
     except ScenarioError as exc:
         raise TuneError(str(exc)) from None
     law = sc.controller.name
@@ -78,11 +78,11 @@ def plan(path: Path, out: Path, *, storage: str | None = None, prefer: str | Non
             raise TuneError(f"--controllers: {name!r} cannot be tuned; tunable laws: {', '.join(SPACES)}")
     if len(set(laws)) != len(laws):
         raise TuneError(f"--controllers names a law twice: {laws}")
-    run = {k: v for k, v in sc.simulation.items() if k not in ("q0", "dq0")}
-    if run.get("integrator", "rk4") == "dopri5":
+    run = {k: v for k, v in sc.simulation.items() if k not in ("q0", "dq0")}  # validated, defaults filled in
+    if run["integrator"] == "dopri5":
         raise TuneError("[simulation] integrator: tuning runs batches, which take a fixed-step integrator ('rk4', 'euler')")
     n = sc.plant.n
-    config = parse_tune(tune_raw, law if law in SPACES else laws[0], n, run.get("torque_limit"))
+    config = parse_tune(tune_raw, law if law in SPACES else laws[0], n, run["torque_limit"])
     if trials is not None:
         if trials < 0:
             raise TuneError(f"--trials must be >= 0, got {trials}")

@@ -1,7 +1,10 @@
-"""The ``[tune]`` table of a scenario file: parse and validate it strictly.
+"""The ``[tune]`` table of a scenario file: declared for the scenario reader, parsed and
+validated strictly.
 
-Every key is checked against its type and range; a bad value is a :class:`TuneError` that names
-the key, the constraint and the valid choices.
+:data:`TABLE` declares its keys in the scenario schema (:data:`fxsmc.scenario.COMMAND_TABLES`):
+the reader checks their kinds and, through :func:`parse_tune`, their ranges and the gain space
+of the scenario's law when any command reads the scenario. Every key is checked against its type
+and range; a bad value names the key, the constraint and the valid choices.
 """
 
 from __future__ import annotations
@@ -12,13 +15,30 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._validation import ParameterError
+from ..scenario import BOOL, GAIN, INTEGER, RANGES, STRING, STRINGS, TABLE as TABLE_KIND, Key, Table
 from .objectives import OBJECTIVES
-from .space import Dim, parse_space
+from .space import SPACES, Dim, parse_space
 from .starts import vertices as box_vertices
 
 SAMPLERS = ("tpe", "nsga2")
-KEYS = ("trials", "seed", "objectives", "torque_limit", "starts", "q0", "dq0", "relative", "vertices", "space",
-        "sampler")
+
+
+def _check_table(data: dict, ctx) -> None:
+    """The reader's check of [tune] (fxsmc.scenario.build), for the scenario's law and torque
+    limit. A law that cannot be tuned leaves ``space`` to ``fxsmc tune --controllers``."""
+    law = ctx.controller.name
+    if law not in SPACES:
+        data, law = {k: v for k, v in data.items() if k != "space"}, next(iter(SPACES))
+    parse_tune(data, law, ctx.n, ctx.simulation.get("torque_limit"))
+
+
+#: the [tune] table in the scenario schema: its keys' kinds, then :func:`parse_tune`'s ranges
+TABLE = Table(keys={"trials": Key(INTEGER), "seed": Key(INTEGER), "objectives": Key(STRINGS),
+                    "torque_limit": Key(GAIN), "starts": Key(INTEGER), "q0": Key(RANGES, per_joint=True),
+                    "dq0": Key(RANGES, per_joint=True), "relative": Key(BOOL), "vertices": Key(BOOL),
+                    "space": Key(TABLE_KIND), "sampler": Key(STRING, choices=SAMPLERS)},
+              check=_check_table)
+KEYS = tuple(TABLE.keys)
 
 
 class TuneError(ParameterError):

@@ -46,8 +46,8 @@ def verify(scenario: Path, out: Path, *, search: bool = False, backend: str = "l
     if chunk is not None and chunk < 1:
         raise VerifyError(f"--chunk must be >= 1 runs, got {chunk}")
     data, table = read_scenario(scenario)
-    try:
-        sc = build(data)
+    try:  # with its [verify] table: the reader checks the table's keys like every other table's
+        sc = build(data if table is None else {**data, "verify": table})
     except ScenarioError as exc:
         raise VerifyError(str(exc)) from None
     n = sc.plant.n
@@ -55,8 +55,8 @@ def verify(scenario: Path, out: Path, *, search: bool = False, backend: str = "l
     out = preflight(Path(out))  # someone else's files, a parent or a set that cannot be written: now, not after the sweep
     size = chunk if chunk is not None else (cfg.chunk or min(DEFAULT_CHUNK, cfg.starts))
     columns = sample(cfg)
-    sim = dict(sc.simulation, **(extra or {}))
-    t_final = float(sim.get("t_final", 5.0)) - float(sim.get("t0", 0.0))
+    sim = dict(sc.simulation, **(extra or {}))  # the validated run arguments, every default filled in
+    t_final = float(sim["t_final"]) - float(sim["t0"])
     stamp = fingerprint(data, table, size, extra)
     with owned(out, "verify"):  # one journal owner per --out
         journal = Journal(journal_path(out), stamp)
@@ -65,9 +65,8 @@ def verify(scenario: Path, out: Path, *, search: bool = False, backend: str = "l
         elif resume and (done := finished_sweep(out, stamp)) is not None:
             return done
         # compile (or load) the kernels before the clock starts: throughput is the sweep's, not Numba's
-        t0 = float(sim.get("t0", 0.0))
         run_chunk(data, {k: v[:1] for k, v in columns.items()}, 0, threads,
-                  dict(extra or {}, t_final=t0 + 3 * float(sim.get("dt", 1e-5))))
+                  dict(extra or {}, t_final=float(sim["t0"]) + 3 * float(sim["dt"])))
         rows, counts = run_sweep(data, columns, chunk=size, journal=journal, resume=resume, backend=backend,
                                  scheduler=scheduler, workers=workers, threads=threads, extra=extra,
                                  progress=progress)
@@ -104,7 +103,7 @@ def _finish(scenario, sc, cfg, out, journal, rows, counts, size, sim, t_final, s
     summ["wall_time_s"] = counts["wall_time_s"]
     summ["run"] = dict(backend=backend, chunks=counts["chunks"], chunk=size, resumed_chunks=counts["resumed_chunks"],
                        trajectory_steps=counts["steps"], controller=sc.controller.name,
-                       integrator=sim.get("integrator", "rk4"), dt=sim.get("dt", 1e-5), verify=cfg.to_dict(),
+                       integrator=sim["integrator"], dt=sim["dt"], verify=cfg.to_dict(),
                        fingerprint=stamp)
     if search:
         from .search import worst_case

@@ -1,6 +1,11 @@
-"""The ``[verify]`` table of a scenario file: parsed and validated from the raw TOML mapping.
+"""The ``[verify]`` table of a scenario file: declared for the scenario reader, parsed and
+validated from the raw TOML mapping.
 
-Every key is checked once, here; an error names the key and the constraint.
+:data:`TABLE` declares its keys in the scenario schema (:data:`fxsmc.scenario.COMMAND_TABLES`):
+the reader checks their kinds and, through :func:`parse`, their ranges when any command reads
+the scenario (``fxsmc simulate`` of a file with a bad [verify] key names it too). Only the
+``--yes`` guard of very large sweeps is left to ``fxsmc verify``. An error names the key and the
+constraint.
 """
 
 from __future__ import annotations
@@ -9,12 +14,27 @@ import math
 from dataclasses import dataclass
 
 from .._validation import ParameterError
+from ..scenario import INTEGER, RANGE, RANGES, STRING, Key, Table
 
 NUMBER = (int, float)
 SAMPLERS = ("sobol", "uniform")
 #: starts above this need an explicit ``--yes`` (a typo of three zeros costs hours)
 LARGE_STARTS = 1_000_000
-KEYS = ("starts", "seed", "q0", "dq0", "sampler", "mass_scale", "payload_mass", "disturbance_scale", "chunk")
+
+
+def _check_table(table: dict, ctx) -> None:
+    """The reader's check of [verify] (fxsmc.scenario.build): everything :func:`parse` checks but
+    the ``--yes`` guard, an option of the command."""
+    parse(table, ctx.n, yes=True)
+
+
+#: the [verify] table in the scenario schema: its keys' kinds, then :func:`parse`'s ranges
+TABLE = Table(keys={"starts": Key(INTEGER), "seed": Key(INTEGER), "q0": Key(RANGES, per_joint=True),
+                    "dq0": Key(RANGES, per_joint=True), "sampler": Key(STRING, choices=SAMPLERS),
+                    "mass_scale": Key(RANGE), "payload_mass": Key(RANGE), "disturbance_scale": Key(RANGE),
+                    "chunk": Key(INTEGER)},
+              check=_check_table)
+KEYS = tuple(TABLE.keys)
 
 
 class VerifyError(ParameterError):
