@@ -557,6 +557,10 @@ def _check_value(table: str, key: str, value, spec: Key, ctx: Context) -> None:
         return
     if spec.kind == GAIN and not isinstance(value, list):
         spec = dataclasses.replace(spec, kind=NUMBER)
+    if spec.kind == RANGES and isinstance(value, list):  # name the entry that is not a range
+        for i, entry in enumerate(value):
+            if not _is_range(entry):
+                raise ScenarioError(f"{where}[{i}] must be {_KIND_WORDS[RANGE]}, got {_got(entry)}")
     ok = {NUMBER: _is_number, INTEGER: lambda v: isinstance(v, int) and not isinstance(v, bool),
           STRING: lambda v: isinstance(v, str), BOOL: lambda v: isinstance(v, bool),
           PATH: lambda v: isinstance(v, str) and v.strip() != "" and "\0" not in v,
