@@ -465,7 +465,7 @@ def build(data: dict, base_dir: str | Path = ".") -> Scenario:
                     table.check(data[name], ctx)
                 except ScenarioError:
                     raise
-                except ParameterError as exc:  # the command's own error class (VerifyError, TuneError): named [table] key
+                except ParameterError as exc:  # the command's own class (VerifyError, TuneError), message named
                     raise ScenarioError(str(exc)) from None
     tables = {name: data[name] for name in COMMAND_TABLES if name in data}
     return Scenario(plant, controller, reference, disturbance, settings, sensor, every, engine, tables,
