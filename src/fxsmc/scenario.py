@@ -17,7 +17,8 @@ file (UTF-8, with or without a byte-order mark) and makes every file name it hol
 ``path``: ``[plant] urdf``, ``[reference] file``) absolute against the file's folder, so the
 mapping builds the same from any working folder and in any worker process. Tables that only a
 command reads (``[verify]``, ``[tune]``, ``[controllers.NAME]``) are declared in
-:data:`COMMAND_TABLES` with the module that declares their keys; any other table is refused.
+:data:`COMMAND_TABLES` with the module that declares their keys (its ``TABLE``); they are checked
+when the scenario is read, by every command, like every other table; any other table is refused.
 """
 
 from __future__ import annotations
