@@ -36,6 +36,8 @@ def two_link_scalars(l1, l2, m1, m2, I1, I2, grav, c1, s2, c2, c12, w1, w2):
     # C q̇ with C11 = -2 a s2 q̇2, C12 = -a s2 q̇2, C21 = a s2 q̇1, C22 = 0
     cq1 = -a * s2 * w2 * (2.0 * w1 + w2)
     cq2 = a * s2 * w1 * w1
+    # G1 reuses G2 as the forward dynamics always did; the terms had summed m2 grav l2 c12, which
+    # differs by an ulp for some arms (the cobot's nominal model: docs/experiment.md moved with it)
     g2 = m2 * l2 * grav * c12
     g1 = (m1 + m2) * grav * l1 * c1 + g2
     return m11, m12, m22, cq1, cq2, g1, g2
