@@ -19,6 +19,7 @@ from fxsmc import functions as F
 from fxsmc._io import MARKER, OutputError, output_set
 from fxsmc.cli import app
 from fxsmc.metrics import metrics_from_samples
+from fxsmc.report import SCENARIO_FOLDER
 from fxsmc.scenario import ScenarioError, build, load
 
 from _bad_cases import CASES, STRESS, merged
@@ -55,7 +56,8 @@ def test_extreme_valid_input_runs_or_diverges_with_a_whole_output_set(tmp_path, 
     assert res.exit_code in (0, 1), res.output
     metrics = json.loads((out / "metrics.json").read_text())  # strict JSON: no NaN or Infinity
     assert {p.name for p in out.iterdir()} - {"replay.html"} == {"metrics.json", "trajectory.csv", "tracking_error.png",
-                                                                 "torque.png", "report.html", "scenario.toml", MARKER}
+                                                                 "torque.png", "report.html", "scenario.toml", MARKER,
+                                                                 SCENARIO_FOLDER}
     if res.exit_code == 0:
         assert metrics["status"] == "ok" and metrics["nonfinite"] == []
     else:
