@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .._jit import kernel
+from .._jit import inline_kernel, kernel
 from .._kinds import STATUS_OK
 from .._layout import Layout, Rows
 from .._validation import check_greater, check_nonnegative, check_open_interval
@@ -35,6 +35,36 @@ P = PARAMETERS.index
 G = GAINS.index
 
 
+# The law's per-joint scalar pieces, inlined into fixed_time_smc_law and into the batch engine's
+# SIMD lanes (simulation._lanes, simulation._robot_lanes): one body of each equation. Passed
+# literal exponents (the lanes' Table 1 case, p = 0.5, q = 1.5), the exponent tests of
+# functions._pow fold away at compile time and the square-root paths remain.
+@inline_kernel
+def surface_terms(e, de, fcfsm, p, qq, delta, l1, l2, l3, k1, k2):
+    """(s_i, (K1 F^p(e) + K2 H^q(e)) ė_i) of one joint: the surface (25) (``fcfsm``; s^p and f^p of
+    eqs. (15), (17)) or (27) (s1^p of eq. (26) and its slope), and the term of eq. (32)."""
+    if fcfsm:
+        sp = _s_p_l(e, p, delta, l1, l2, l3)
+        fp = _f_p_l(e, p, delta, l1, l2, l3)
+    else:
+        sp = _fixed_tsm(e, p, delta)
+        fp = _fixed_tsm_slope(e, p, delta)
+    return de + k1 * sp + k2 * _sig(e, qq), (k1 * fp + k2 * _h_q(e, qq)) * de
+
+
+@inline_kernel
+def robust_gain(k, b0, b1, b2, gamma, q_norm, dq_norm, tau01_norm):
+    """u of eq. (34) from ||q||, ||q̇|| and ||τ0 + τ1|| (γ of eq. 35)."""
+    return (k + b0 + b1 * q_norm + b2 * dq_norm * dq_norm + gamma * tau01_norm) / (1.0 - gamma)
+
+
+@inline_kernel
+def boundary_layer_torque(s_i, denom, u):
+    """τ2,i = -s_i / (||s|| + s0) u of eq. (67), ``denom`` = ||s|| + s0; 0 where denom = 0 (s = 0
+    of the unsmoothed eq. 33)."""
+    return -s_i / denom * u if denom > 0.0 else 0.0
+
+
 @kernel
 def fixed_time_smc_law(par, gains, state, t, x, M0, out, W):
     """Eqs. (30)-(35) and (67) on the FCFSM surface (25), or eq. (70) on the Fixed TSM surface (27)."""
@@ -50,26 +80,17 @@ def fixed_time_smc_law(par, gains, state, t, x, M0, out, W):
     for i in range(n):
         e = q[i] - x[IN.q_d, i]
         de = dq[i] - x[IN.dq_d, i]
-        k0, k1, k2 = gains[G.K0, i], gains[G.K1, i], gains[G.K2, i]
-        if fcfsm:
-            sp = _s_p_l(e, p, delta, l1, l2, l3)
-            fp = _f_p_l(e, p, delta, l1, l2, l3)
-        else:
-            sp = _fixed_tsm(e, p, delta)
-            fp = _fixed_tsm_slope(e, p, delta)
-        s[i] = de + k1 * sp + k2 * _sig(e, qq)  # eq. (25) / (27)
-        v[i] = (k1 * fp + k2 * _h_q(e, qq)) * de
+        s[i], v[i] = surface_terms(e, de, fcfsm, p, qq, delta, l1, l2, l3, gains[G.K1, i], gains[G.K2, i])  # (25)/(27)
         tau0[i] = x[IN.cq0, i] + x[IN.g0, i]
-        tau1[i] = -k0 * _sig(s[i], r)
+        tau1[i] = -gains[G.K0, i] * _sig(s[i], r)
     matvec_add(M0, x[IN.ddq_d], tau0, 1.0)  # eq. (31)
     matvec_add(M0, v, tau1, -1.0)  # eq. (32)
     gamma = par[P.gamma]
     dq_norm = norm(dq)
-    u = (par[P.k] + par[P.b0] + par[P.b1] * norm(q) + par[P.b2] * dq_norm * dq_norm
-         + gamma * norm_sum(tau0, tau1)) / (1.0 - gamma)  # eq. (34)
+    u = robust_gain(par[P.k], par[P.b0], par[P.b1], par[P.b2], gamma, norm(q), dq_norm, norm_sum(tau0, tau1))  # (34)
     denom = norm(s) + par[P.s0]  # eq. (67); s0 = 0 is the unsmoothed eq. (33)
     for i in range(n):
-        tau2[i] = -s[i] / denom * u if denom > 0.0 else 0.0
+        tau2[i] = boundary_layer_torque(s[i], denom, u)
         tau[i] = tau0[i] + tau1[i] + tau2[i]
     return STATUS_OK
 
@@ -226,4 +247,5 @@ class FCFSMC(FixedTimeSMC):
         return dict(delta=self.delta, l1=l1, l2=l2, l3=l3, b1=self.b1), surface, "eq. (25)"
 
 
-__all__ = ["FCFSMC", "FixedTimeSMC", "fixed_time_smc_law", "fixed_time_smc_c"]
+__all__ = ["FCFSMC", "FixedTimeSMC", "fixed_time_smc_law", "fixed_time_smc_c", "surface_terms", "robust_gain",
+           "boundary_layer_torque"]

@@ -121,18 +121,44 @@ def _run_dopri5_batch(plant, model, law, states, plant_pars, reference, dist_kin
                                                  stage, counters[r])
 
 
-def _lanes_do_not_apply(plant, controller, prep, disturbance_scale, keep) -> str:
-    """Why the lane path of :mod:`._lanes` cannot run this batch ("" if it can)."""
+def _lane_engine(plant, controller, plant_pars) -> tuple[str, str]:
+    """Which lane engine fits the plant and the law's model: ("two-link", "") for the arm of eq.
+    (68) (:mod:`._lanes`), ("robot", "") for a robot with straight-line lane kernels
+    (:mod:`._robot_lanes`), else ("", why not)."""
     from .._kinds import PLANT_TWO_LINK
-    from ..controllers.fcfsmc import FixedTimeSMC, fixed_time_smc_law
     from ..plants import TwoLinkArm
+    from ..plants.robot import RobotArm
+
+    if all(isinstance(p, TwoLinkArm) and p.kind == PLANT_TWO_LINK for p in (plant, controller.model)):
+        return "two-link", ""
+    if not all(isinstance(p, RobotArm) for p in (plant, controller.model)):
+        return "", "the plant and the law's model are neither the two-link arm of eq. (68) nor a robot"
+    from ..plants.robot_model import HEADER_SIZE, J_FC, JOINT_STRIDE
+    from ..plants.straight_kernels import folded_entries
+
+    if plant.dynamics != "straight" or controller.model.dynamics != "straight":
+        return "", 'the robot\'s dynamics are not "straight"'
+    folded = folded_entries(plant.params())
+    if not all(np.array_equal(folded_entries(p), folded) for p in (controller.model.params(), *plant_pars)):
+        return "", "the runs' plants and the law's model do not share one structure (joints, axes, placements)"
+    fc = HEADER_SIZE + J_FC + JOINT_STRIDE * np.arange(plant.n)
+    if np.any(plant_pars[:, fc] != 0.0) or np.any(controller.model.params()[fc] != 0.0):
+        return "", "Coulomb friction (fc != 0): its tanh does not vectorise"
+    return "robot", ""
+
+
+def _lanes_do_not_apply(plant, controller, prep, disturbance_scale, keep, plant_pars=None) -> str:
+    """Why the lane paths (:mod:`._lanes`, :mod:`._robot_lanes`) cannot run this batch ("" if one can)."""
+    from ..controllers.fcfsmc import FixedTimeSMC, fixed_time_smc_law
 
     cfg = prep.cfg
-    arms = all(isinstance(p, TwoLinkArm) and p.kind == PLANT_TWO_LINK for p in (plant, controller.model))
+    if plant_pars is None:
+        plant_pars = plant.params()[None, :]
+    engine, why_plant = _lane_engine(plant, controller, plant_pars)
     law = (isinstance(controller, FixedTimeSMC) and type(controller).kernel is fixed_time_smc_law
            and controller.state_size == 0)
     checks = (
-        (arms, "the plant and the law's model are not the two-link arm of eq. (68)"),
+        (engine, why_plant),
         (law, "the law is not FCFSMC or Fixed TSMC"),
         (cfg.integrator in (INTEGRATOR_RK4, INTEGRATOR_EULER), "the integrator is not fixed-step"),
         (cfg.quantum == 0.0 and cfg.velocity == VELOCITY_TRUE and cfg.noise_q == 0.0 and cfg.noise_dq == 0.0,
@@ -250,18 +276,32 @@ def simulate_batch(
     done = np.zeros(runs, dtype=np.int64)
     counters = np.zeros((runs, 4), dtype=np.int64)
     chunk = runs if chunk is None else max(int(chunk), 1)
-    why_not = _lanes_do_not_apply(plant, controller, prep, disturbance_scale, keep)
+    why_not = _lanes_do_not_apply(plant, controller, prep, disturbance_scale, keep, plant_pars)
+    engine = _lane_engine(plant, controller, plant_pars)[0] if not why_not else ""
+    if engine == "robot":
+        from ..plants.straight_lanes import lane_kernels, table_rows
+
+        kernels = lane_kernels(plant.params())  # generated and compiled here, on the first batch that needs them
+        if kernels is None:
+            why_not = "the robot is too large to unroll into straight-line lane kernels"
     if fast and why_not:
         raise ParameterError(f"fast=True, but the lane path does not apply: {why_not}")
     lanes = not why_not if fast is None else bool(fast)
     if lanes:
-        names = plant.layout.names
-        arm = np.ascontiguousarray(plant_pars[:, [names.index(k) for k in _lanes.ARM]])
-        nom = np.array([float(getattr(controller.model, k)) for k in _lanes.ARM])
         gains = controller.gain_values()
         G = np.ascontiguousarray(np.stack([np.broadcast_to(np.asarray(gains[k], dtype=float), (n,)) for k in
                                            ("K0", "K1", "K2")]))
         lp = _lanes.law_vector(controller)
+    if lanes and engine == "two-link":
+        names = plant.layout.names
+        arm = np.ascontiguousarray(plant_pars[:, [names.index(k) for k in _lanes.ARM]])
+        nom = np.array([float(getattr(controller.model, k)) for k in _lanes.ARM])
+    elif lanes:
+        from . import _robot_lanes
+
+        size = plant.params().size
+        ft, tt = table_rows("forward", size, n), table_rows("terms", size, n)
+        nom = np.ascontiguousarray(controller.model.params(), dtype=float)
     previous = numba.get_num_threads()
     if threads is not None:
         numba.set_num_threads(int(threads))
@@ -272,7 +312,12 @@ def simulate_batch(
             args = (system.plant, system.model, system.law, states[a:b], plant_pars[a:b], system.reference,
                     system.disturbance.kind, dist_pars[a:b], system.tau_max, cfg, prep.cfg, kept[a:b], x0[a:b],
                     accs[a:b], records, codes[a:b], done[a:b], a)
-            if lanes:
+            if lanes and engine == "robot":
+                _robot_lanes.run_robot_lanes(kernels.forward, kernels.terms, ft, tt, plant_pars[a:b], nom, lp, G,
+                                             system.reference.kind, system.reference.par, system.disturbance.kind,
+                                             system.disturbance.par, system.tau_max, prep.cfg, x0[a:b], accs[a:b],
+                                             codes[a:b], done[a:b])
+            elif lanes:
                 _lanes.run_lanes(arm[a:b], nom, lp, G, system.reference.kind, system.reference.par,
                                  system.disturbance.kind, system.disturbance.par, system.tau_max, prep.cfg, x0[a:b],
                                  accs[a:b], codes[a:b], done[a:b])

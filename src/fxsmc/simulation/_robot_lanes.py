@@ -1,0 +1,318 @@
+r"""The batch engine's SIMD lanes for an n-joint robot: 8 runs side by side under FCFSMC (30-35,
+67) or Fixed TSMC (70), fixed step (RK4 or semi-implicit Euler, generated from their tableaus),
+exact sensor, ideal actuator, no per-run disturbance scale and no kept trajectories.
+
+The plant's ABA and the nominal model's M0, C0 q̇, G0 (eq. 11) are the robot's straight-line
+graphs printed over the lanes (:mod:`fxsmc.plants.straight_lanes`), reached through function
+pointers of one signature, so this engine compiles once for every robot (and any n) and a new
+robot compiles only its two lane kernels. The law is the generic law's per-joint pieces
+(:func:`~fxsmc.controllers.fcfsmc.surface_terms`, :func:`~fxsmc.controllers.fcfsmc.robust_gain`,
+:func:`~fxsmc.controllers.fcfsmc.boundary_layer_torque`) in a loop over the lanes; at p = 0.5,
+q = 1.5 they are given the exponents as literals, so the exponent tests fold away at compile
+time and no pow remains (one body of the formulas, two compiled forms). The metrics are
+:func:`fxsmc.metrics.metrics_update` and :func:`~fxsmc.metrics.control_update` per lane.
+
+What differs from the generic loop (:mod:`._loop`), and nothing else:
+
+* q̈ comes from ABA (the straight-line ``forward_graph``) where the generic loop solves
+  M q̈ = f - C q̇ - G by Cholesky: the same dynamics by another algorithm, equal to rounding
+  (about 1e-13 relative, tests/test_lanes_robot.py);
+* sin and cos are :func:`._lanes.sincos` (within an ulp of libm);
+* the reference and the disturbance are evaluated once per step for the 8 lanes.
+
+A table of lane rows holds quantity k of lane l at ``T[k * LANES + l]``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .._jit import _cached
+from .._kinds import (INTEGRATOR_EULER, SIGNAL_ZERO, STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK,
+                      STATUS_REFERENCE_NONFINITE, STATUS_SINGULAR, STATUS_TORQUE_NONFINITE)
+from ..controllers.fcfsmc import boundary_layer_torque, robust_gain, surface_terms
+from ..functions import _sig
+from ..metrics import control_update, metrics_update
+from ..plants.straight_lanes import FT, TT
+from ..signals import signal_eval
+from ._lanes import LANES, LW
+from .tableaus import EULER_B, EULER_B_DENOMINATOR, RK4_A, RK4_B, RK4_B_DENOMINATOR, RK4_C
+
+#: rows of the law's lane table, per joint: s, (K1 F^p + K2 H^q) ė, τ0, τ1
+LAW_S, LAW_V, LAW_T0, LAW_T1 = 0, 1, 2, 3
+LAW_BLOCKS = 4
+
+
+def _inline(fn):
+    # division by zero gives inf/nan instead of raising: a raise is a branch in every lane loop
+    return _cached(njit(_nrt=False, inline="always", error_model="numpy")(fn))
+
+
+@_inline
+def _slopes(kf, Zf, ft, src, K, stage, held, t, dist_kind, dist_par, dist):
+    """Stage ``stage``'s slopes (q̇, q̈) of the lane state ``src`` (rows q then q̇) into K under the
+    held torque plus τ_d(t); a pivot of ABA that is not positive clears the lane's ok row."""
+    L = LANES
+    n = dist.shape[1]
+    fq, fdq, ff, fddq = ft[FT.q], ft[FT.dq], ft[FT.f], ft[FT.ddq]
+    base = stage * 2 * n
+    if dist_kind != SIGNAL_ZERO:
+        signal_eval(dist_kind, dist_par, t, dist[0], dist[1], dist[2])
+        for i in range(n):
+            d = dist[0, i]
+            for l in range(L):
+                Zf[(ff + i) * L + l] = held[i * L + l] + d
+    else:
+        for i in range(n):
+            for l in range(L):
+                Zf[(ff + i) * L + l] = held[i * L + l]
+    for i in range(n):
+        for l in range(L):
+            Zf[(fq + i) * L + l] = src[i * L + l]
+            Zf[(fdq + i) * L + l] = src[(n + i) * L + l]
+    kf(Zf)
+    for i in range(n):
+        for l in range(L):
+            K[(base + i) * L + l] = src[(n + i) * L + l]
+            K[(base + n + i) * L + l] = Zf[(fddq + i) * L + l]
+
+
+def _step_source(C, A, B, B_denominator) -> str:
+    """The lane step of the tableau (C, A, B / B_denominator), written out as in ._stages: the
+    stage state x + (a_sl dt) k_l summed over l in order, then x += (dt / B_denominator) Σ B_l k_l,
+    the operations of the generic loop's step."""
+    stages = len(C)
+    lines = ["def step(kf, Zf, ft, X, Xs, K, held, t, dt, dist_kind, dist_par, dist):",
+             "    L = LANES", "    m = X.shape[0] // L",
+             "    _slopes(kf, Zf, ft, X, K, 0, held, t, dist_kind, dist_par, dist)"]
+    for s in range(1, stages):
+        terms = "".join(f" + ({float(A[s, j])!r} * dt) * K[({j} * m + a) * L + l]" for j in range(s) if A[s, j] != 0.0)
+        lines += ["    for a in range(m):", "        for l in range(L):", f"            Xs[a * L + l] = X[a * L + l]{terms}",
+                  f"    _slopes(kf, Zf, ft, Xs, K, {s}, held, t + {float(C[s])!r} * dt, dist_kind, dist_par, dist)"]
+    weighted = " + ".join(f"{float(B[j])!r} * K[({j} * m + a) * L + l]" for j in range(stages))
+    lines += [f"    h = dt / {float(B_denominator)!r}", "    for a in range(m):", "        for l in range(L):",
+              f"            X[a * L + l] += h * ({weighted})"]
+    return "\n".join(lines) + "\n"
+
+
+def _compiled_step(source: str):
+    namespace = {"LANES": LANES, "_slopes": _slopes}
+    exec(compile(source, "<fxsmc.simulation._robot_lanes: rk4>", "exec"), namespace)
+    # compiled into, and cached with, the block that calls it (the package stamp covers this file)
+    return njit(_nrt=False, inline="always", error_model="numpy")(namespace["step"])
+
+
+_step_rk4 = _compiled_step(_step_source(RK4_C, RK4_A, RK4_B, RK4_B_DENOMINATOR))
+
+
+@_inline
+def _step_euler(kf, Zf, ft, X, Xs, K, held, t, dt, dist_kind, dist_par, dist):
+    """Semi-implicit Euler (._loop._semi_implicit_euler): q̇ first, then q with the new q̇."""
+    L = LANES
+    n = X.shape[0] // (2 * L)
+    _slopes(kf, Zf, ft, X, K, 0, held, t, dist_kind, dist_par, dist)
+    h = dt * (EULER_B[0] / EULER_B_DENOMINATOR)
+    for i in range(n):
+        for l in range(L):
+            X[(n + i) * L + l] += h * K[(n + i) * L + l]
+            X[i * L + l] += h * X[(n + i) * L + l]
+
+
+@_inline
+def _law(half, fcfsm, lp, G, X, Zt, tt, ref, LAW, CMD, m0s):
+    """τ of eqs. (30)-(35), (67) (or 70) of every lane into CMD, in the order of
+    controllers.fcfsmc.fixed_time_smc_law. ``half``: p = 0.5, q = 1.5 as literals (see the module
+    docstring); ``fcfsm``: the surface (25), else (27)."""
+    L = LANES
+    n = G.shape[1]
+    p = 0.5 if half else lp[LW.p]
+    qq = 1.5 if half else lp[LW.q]
+    delta, r, l1, l2, l3 = lp[LW.delta], lp[LW.r], lp[LW.l1], lp[LW.l2], lp[LW.l3]
+    tM, tcq, tg = tt[TT.M], tt[TT.cq], tt[TT.g]
+    S, V, T0, T1 = LAW_S * n, LAW_V * n, LAW_T0 * n, LAW_T1 * n
+    for i in range(n):
+        qd, dqd = ref[0, i], ref[1, i]
+        k0, k1, k2 = G[0, i], G[1, i], G[2, i]
+        for l in range(L):
+            s, v = surface_terms(X[i * L + l] - qd, X[(n + i) * L + l] - dqd, fcfsm, p, qq, delta, l1, l2, l3, k1, k2)
+            LAW[(S + i) * L + l] = s
+            LAW[(V + i) * L + l] = v
+            LAW[(T0 + i) * L + l] = Zt[(tcq + i) * L + l] + Zt[(tg + i) * L + l]
+        for l in range(L):  # its own loop: sig^r is a pow call (r = 1.2 of Table 1), which LLVM does not vectorise
+            LAW[(T1 + i) * L + l] = -k0 * _sig(LAW[(S + i) * L + l], r)
+    # eqs. (31), (32): τ0 += M0 q̈_d, τ1 -= M0 v (controllers._common.matvec_add, M0 of apply_m0_reading)
+    for i in range(n):
+        for l in range(L):
+            a0 = 0.0
+            a1 = 0.0
+            for j in range(n):
+                mij = (m0s if i == j else 0.0) if m0s > 0.0 else Zt[(tM + i * n + j) * L + l]
+                a0 += mij * ref[2, j]
+                a1 += mij * LAW[(V + j) * L + l]
+            LAW[(T0 + i) * L + l] += 1.0 * a0
+            LAW[(T1 + i) * L + l] += -1.0 * a1
+    gamma, s0, kk, b0, b1, b2 = lp[LW.gamma], lp[LW.s0], lp[LW.k], lp[LW.b0], lp[LW.b1], lp[LW.b2]
+    for l in range(L):
+        nq = 0.0
+        ndq = 0.0
+        n01 = 0.0
+        ns = 0.0
+        for i in range(n):  # controllers._common.norm, norm_sum
+            nq += X[i * L + l] * X[i * L + l]
+            ndq += X[(n + i) * L + l] * X[(n + i) * L + l]
+            x = LAW[(T0 + i) * L + l] + LAW[(T1 + i) * L + l]
+            n01 += x * x
+            ns += LAW[(S + i) * L + l] * LAW[(S + i) * L + l]
+        u = robust_gain(kk, b0, b1, b2, gamma, math.sqrt(nq), math.sqrt(ndq), math.sqrt(n01))
+        denom = math.sqrt(ns) + s0
+        for i in range(n):
+            t2 = boundary_layer_torque(LAW[(S + i) * L + l], denom, u)
+            CMD[i * L + l] = LAW[(T0 + i) * L + l] + LAW[(T1 + i) * L + l] + t2
+
+
+@_cached
+@njit(_nrt=False, error_model="numpy", nogil=True)
+def _finish(A, accs, codes, done, run_of, alive, l, code, k):
+    r = run_of[l]
+    for j in range(accs.shape[1]):
+        accs[r, j] = A[l, j]
+    codes[r] = code
+    done[r] = k
+    alive[l] = False
+
+
+@_cached
+@njit(_nrt=False, error_model="numpy", nogil=True)
+def _block(kf, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max,
+           cfg, x0, accs, codes, done, Zf, Zt, X, Xs, K, HELD, CMD, LAW, ref, dist, e, tau, cmd, A, run_of, alive):
+    """Runs first .. first + LANES - 1 (the last lanes repeat the last run past the end); every
+    buffer after ``done`` is this block's own (:func:`run_robot_lanes` allocates them)."""
+    L = LANES
+    n = x0.shape[2]
+    t0, dt, ctrl_every, thr, limit = cfg.t0, cfg.dt, cfg.ctrl_every, cfg.threshold, cfg.divergence_limit
+    n_samples = int(math.floor((cfg.t_final - cfg.t0) / cfg.dt + 1e-9)) + 1
+    n_steps = n_samples - 1
+    euler = cfg.integrator == INTEGRATOR_EULER
+    tq, tdq, fok = tt[TT.q], tt[TT.dq], ft[FT.ok]
+    for l in range(L):
+        r = min(first + l, runs_total - 1)
+        run_of[l] = r
+        alive[l] = first + l < runs_total
+        for j in range(pars.shape[1]):
+            Zf[j * L + l] = pars[r, j]
+            Zt[j * L + l] = nom[j]
+        for i in range(n):
+            X[i * L + l] = x0[r, 0, i]
+            X[(n + i) * L + l] = x0[r, 1, i]
+        Zf[fok * L + l] = 1.0
+        for j in range(accs.shape[1]):
+            A[l, j] = accs[r, j]
+    fcfsm = lp[LW.fcfsm] > 0.0
+    half = lp[LW.half] > 0.0
+    m0s = lp[LW.M0_scalar]
+    to_control = 0
+    for k in range(n_samples):
+        t = t0 + k * dt
+        if to_control == 0:
+            to_control = ctrl_every
+            signal_eval(ref_kind, ref_par, t, ref[0], ref[1], ref[2])
+            for i in range(n):
+                if not (math.isfinite(ref[0, i]) and math.isfinite(ref[1, i]) and math.isfinite(ref[2, i])):
+                    for l in range(L):
+                        if alive[l]:
+                            _finish(A, accs, codes, done, run_of, alive, l, STATUS_REFERENCE_NONFINITE, k)
+                    return
+            for i in range(n):
+                for l in range(L):
+                    Zt[(tq + i) * L + l] = X[i * L + l]
+                    Zt[(tdq + i) * L + l] = X[(n + i) * L + l]
+            kt(Zt)
+            # the exponent case and the surface as compile-time choices: four loops, no test per lane
+            if half:
+                if fcfsm:
+                    _law(True, True, lp, G, X, Zt, tt, ref, LAW, CMD, m0s)
+                else:
+                    _law(True, False, lp, G, X, Zt, tt, ref, LAW, CMD, m0s)
+            elif fcfsm:
+                _law(False, True, lp, G, X, Zt, tt, ref, LAW, CMD, m0s)
+            else:
+                _law(False, False, lp, G, X, Zt, tt, ref, LAW, CMD, m0s)
+            for l in range(L):
+                if not alive[l]:
+                    continue
+                finite = True
+                for i in range(n):
+                    finite = finite and math.isfinite(CMD[i * L + l])
+                if not finite:
+                    _finish(A, accs, codes, done, run_of, alive, l, STATUS_TORQUE_NONFINITE, k)
+            for i in range(n):
+                tm = tau_max[i]
+                for l in range(L):
+                    HELD[i * L + l] = min(max(CMD[i * L + l], -tm), tm)
+            for l in range(L):
+                for i in range(n):
+                    e[i] = X[i * L + l] - ref[0, i]
+                    cmd[i] = CMD[i * L + l]
+                    tau[i] = HELD[i * L + l]
+                control_update(A[l], cmd, tau, tau_max, e, thr)
+        dt_next = dt if k < n_steps else 0.0
+        for l in range(L):
+            for i in range(n):
+                e[i] = X[i * L + l] - ref[0, i]
+                tau[i] = HELD[i * L + l]
+            metrics_update(A[l], t, e, tau, dt_next, thr)
+        to_control -= 1
+        if k == n_steps:
+            for l in range(L):
+                if alive[l]:
+                    _finish(A, accs, codes, done, run_of, alive, l, STATUS_OK, k + 1)
+            return
+        if euler:
+            _step_euler(kf, Zf, ft, X, Xs, K, HELD, t, dt, dist_kind, dist_par, dist)
+        else:
+            _step_rk4(kf, Zf, ft, X, Xs, K, HELD, t, dt, dist_kind, dist_par, dist)
+        for l in range(L):
+            if alive[l]:
+                if Zf[fok * L + l] == 0.0:
+                    _finish(A, accs, codes, done, run_of, alive, l, STATUS_SINGULAR, k + 1)
+                else:  # ._loop._check_state: q then q̇, joint by joint
+                    code = STATUS_OK
+                    for j in range(2 * n):
+                        v = X[j * L + l]
+                        if not math.isfinite(v):
+                            code = STATUS_NONFINITE
+                            break
+                        if abs(v) > limit:
+                            code = STATUS_LIMIT
+                            break
+                    if code != STATUS_OK:
+                        _finish(A, accs, codes, done, run_of, alive, l, code, k + 1)
+            if not alive[l]:  # keep a finished lane finite and cheap: park it at its start, at rest
+                r = run_of[l]
+                for i in range(n):
+                    X[i * L + l] = x0[r, 0, i]
+                    X[(n + i) * L + l] = 0.0
+                Zf[fok * L + l] = 1.0
+
+
+@_cached
+@njit(parallel=True, nogil=True, error_model="numpy")
+def run_robot_lanes(kf, kt, ft, tt, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max, cfg, x0, accs,
+                    codes, done):
+    """Every run of a batch, LANES at a time, blocks in parallel: ``kf``, ``kt`` the robot's lane
+    kernels (straight_lanes.LaneKernels), ``ft``, ``tt`` their tables' rows, ``pars`` (runs, p)
+    the true plants, ``nom`` the nominal model, ``lp`` the law's scalars (._lanes.law_vector),
+    ``G`` (3, n) K0, K1, K2."""
+    L = LANES
+    runs, n = x0.shape[0], x0.shape[2]
+    blocks = (runs + L - 1) // L
+    width = accs.shape[1]
+    for b in prange(blocks):
+        _block(kf, kt, ft, tt, b * L, runs, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max, cfg,
+               x0, accs, codes, done, np.zeros(ft[FT.size] * L), np.zeros(tt[TT.size] * L), np.zeros(2 * n * L),
+               np.zeros(2 * n * L), np.zeros(4 * 2 * n * L), np.zeros(n * L), np.zeros(n * L),
+               np.zeros(LAW_BLOCKS * n * L), np.zeros((3, n)), np.zeros((3, n)), np.zeros(n), np.zeros(n), np.zeros(n),
+               np.zeros((L, width)), np.zeros(L, dtype=np.int64), np.ones(L, dtype=np.bool_))
