@@ -12,10 +12,13 @@ generic loop (:mod:`._loop`) and nothing else:
   (tests/test_batch.py), so a run's trajectory differs from the generic loop's by rounding only.
 * the reference q_d(t) and the disturbance τ_d(t) are evaluated once per step for all 8 lanes.
 
-The law's formulas are the generic law's (controllers.fcfsmc, fxsmc.functions) in the same order;
-at p = 0.5, q = 1.5 (Table 1) the square-root paths of ``functions._pow`` are written out
-(:func:`_half_terms`) so that no exponent is tested per lane. No fastmath (no reassociation, no
-contraction). ``simulate_batch`` uses this path where it applies (``batch._lanes_do_not_apply``);
+The arm is plants.two_link_kernel's two_link_accel and two_link_scalars, and the law is
+controllers.fcfsmc's per-joint kernels (surface_terms, robust_gain, boundary_layer_torque), the
+bodies the generic loop inlines, called with sincos's values; at p = 0.5, q = 1.5 (Table 1) they
+get the exponents as literals, so the exponent tests of ``functions._pow`` fold away at compile
+time and the square-root paths remain (no exponent tested per lane, no second body of the
+formulas). No fastmath (no reassociation, no contraction). An n-joint robot has its own lane
+engine, :mod:`._robot_lanes`. ``simulate_batch`` uses this path where it applies (``batch._lanes_do_not_apply``);
 ``fast=False`` forces the generic one. Agreement with the generic loop: docs/verify.md.
 """
 
@@ -30,7 +33,9 @@ from .._jit import _cached
 from .._layout import Layout
 from .._kinds import (INTEGRATOR_EULER, STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK, STATUS_REFERENCE_NONFINITE,
                       STATUS_SINGULAR, STATUS_TORQUE_NONFINITE)
-from ..functions import _f_p_l, _fixed_tsm, _fixed_tsm_slope, _h_q, _s_p_l, _sig
+from ..controllers.fcfsmc import boundary_layer_torque, robust_gain, surface_terms
+from ..functions import _sig
+from ..plants.two_link_kernel import two_link_accel, two_link_scalars
 from ..metrics import (ABS_E, CHAT_COUNT, CHAT_PREV, CHAT_SUM, COUNT, CTRL_COUNT, ENERGY_INT, ENERGY_SUM, JUMP,
                        JUMP_T, LAST_T, N_BLOCKS, PREV, SAT, SETTLE, TMAX, TMIN, TV)
 from ..signals import signal_eval
@@ -78,95 +83,34 @@ def sincos(x):
 
 @_lane
 def _forward(l1, l2, m1, m2, I1, I2, grav, q1, q2, w1, w2, f1, f2):
-    """q̈ of eq. (68) for one lane: the arithmetic of plants.two_link_kernel.two_link_forward."""
+    """(ok, q̈1, q̈2) of eq. (68) for one lane: plants.two_link_kernel.two_link_accel at :func:`sincos`."""
     s2, c2 = sincos(q2)
-    a = m2 * l1 * l2
-    b = m2 * l2 * l2
-    m11 = (m1 + m2) * l1 * l1 + b + 2.0 * a * c2 + I1
-    m12 = b + a * c2
-    m22 = b + I2
-    c12 = sincos(q1 + q2)[1]
-    g2 = m2 * l2 * grav * c12
-    g1 = (m1 + m2) * grav * l1 * sincos(q1)[1] + g2
-    r1 = f1 + a * s2 * w2 * (2.0 * w1 + w2) - g1
-    r2 = f2 - a * s2 * w1 * w1 - g2
-    det = m11 * m22 - m12 * m12
-    return det > 0.0, (m22 * r1 - m12 * r2) / det, (m11 * r2 - m12 * r1) / det
+    return two_link_accel(l1, l2, m1, m2, I1, I2, grav, sincos(q1)[1], s2, c2, sincos(q1 + q2)[1], w1, w2, f1, f2)
 
 
 @_lane
-def _sgn(x):
-    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
-
-
-@_lane
-def _half_terms(e, de, fcfsm, delta, sl1, sl2, sl3, chord, K1, K2):
-    """s_i and (K1 F^p + K2 H^q) ė_i of eqs. (25)/(27) and (32) for p = 0.5, q = 1.5 (Table 1):
-    the square-root paths of functions._pow written out, so that no exponent is tested inside the
-    lane loop. Same operations as functions._s_p_l, _f_p_l, _fixed_tsm, _fixed_tsm_slope, _sig
-    and _h_q at these exponents."""
-    ax = abs(e)
-    sg = _sgn(e)
-    root = math.sqrt(ax)
-    outside = ax >= delta
-    if fcfsm > 0.0:  # eqs. (15), (17)
-        sp = sg * root if outside else sl1 * e + sl2 * e * ax + sl3 * e * e * e
-        fp = 0.5 * (1.0 / root) if outside else sl1 + 2.0 * sl2 * ax + 3.0 * sl3 * e * e
-    else:  # eq. (26) and its slope
-        sp = sg * root if outside else chord * e
-        fp = 0.5 * (1.0 / root) if outside else chord
-    sig_q = sg * (0.0 if ax == 0.0 else ax * root)  # sig^1.5, eq. (1)
-    h_q = 1.5 * (0.0 if ax == 0.0 else root)  # h^1.5 = 1.5 |e|^0.5, eq. (20)
-    return de + K1 * sp + K2 * sig_q, (K1 * fp + K2 * h_q) * de
-
-
-@_lane
-def _law_half(nom, lp, G, q1, q2, w1, w2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2):
-    """:func:`_law` at p = 0.5, q = 1.5: the same τ, with no exponent tested per lane."""
-    e1, de1, e2, de2 = q1 - qd1, w1 - dqd1, q2 - qd2, w2 - dqd2
-    fcfsm, delta, sl1, sl2, sl3, chord = lp[LW.fcfsm], lp[LW.delta], lp[LW.l1], lp[LW.l2], lp[LW.l3], lp[LW.chord]
-    s1, v1 = _half_terms(e1, de1, fcfsm, delta, sl1, sl2, sl3, chord, G[2], G[4])
-    s2, v2 = _half_terms(e2, de2, fcfsm, delta, sl1, sl2, sl3, chord, G[3], G[5])
-    return _torque(nom, lp, G, q1, q2, w1, w2, ddqd1, ddqd2, s1, v1, s2, v2)
-
-
-@_lane
-def _law(nom, lp, G, q1, q2, w1, w2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2):
-    """τ of eqs. (30)-(35), (67) (or 70) for one lane, in the order of controllers.fcfsmc.
-    ``nom``, ``lp``, ``G``: tuples of the nominal arm, the law's scalars (:func:`law_vector`) and
-    the gains (K0, K1, K2 of joint 1 and 2, interleaved)."""
-    fcfsm, p, qq, delta = lp[LW.fcfsm], lp[LW.p], lp[LW.q], lp[LW.delta]
-    sl1, sl2, sl3 = lp[LW.l1], lp[LW.l2], lp[LW.l3]
-    e1, de1, e2, de2 = q1 - qd1, w1 - dqd1, q2 - qd2, w2 - dqd2
-    if fcfsm > 0.0:
-        sp1, fp1 = _s_p_l(e1, p, delta, sl1, sl2, sl3), _f_p_l(e1, p, delta, sl1, sl2, sl3)
-        sp2, fp2 = _s_p_l(e2, p, delta, sl1, sl2, sl3), _f_p_l(e2, p, delta, sl1, sl2, sl3)
-    else:
-        sp1, fp1 = _fixed_tsm(e1, p, delta), _fixed_tsm_slope(e1, p, delta)
-        sp2, fp2 = _fixed_tsm(e2, p, delta), _fixed_tsm_slope(e2, p, delta)
-    s1 = de1 + G[2] * sp1 + G[4] * _sig(e1, qq)  # eq. (25) / (27)
-    v1 = (G[2] * fp1 + G[4] * _h_q(e1, qq)) * de1
-    s2 = de2 + G[3] * sp2 + G[5] * _sig(e2, qq)
-    v2 = (G[3] * fp2 + G[5] * _h_q(e2, qq)) * de2
+def _law(half, fcfsm, nom, lp, G, q1, q2, w1, w2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2):
+    """τ of eqs. (30)-(35), (67) (or 70) for one lane, in the order of controllers.fcfsmc, from its
+    per-joint kernels. ``half``: p = 0.5, q = 1.5 given as literals, so that the exponent tests of
+    functions._pow fold away at compile time (the square-root paths remain); ``fcfsm``: the surface
+    (25), else (27); ``nom``, ``lp``, ``G``: tuples of the nominal arm, the law's scalars
+    (:func:`law_vector`) and the gains (K0, K1, K2 of joint 1 and 2, interleaved)."""
+    p = 0.5 if half else lp[LW.p]
+    qq = 1.5 if half else lp[LW.q]
+    delta, sl1, sl2, sl3 = lp[LW.delta], lp[LW.l1], lp[LW.l2], lp[LW.l3]
+    s1, v1 = surface_terms(q1 - qd1, w1 - dqd1, fcfsm, p, qq, delta, sl1, sl2, sl3, G[2], G[4])  # (25)/(27)
+    s2, v2 = surface_terms(q2 - qd2, w2 - dqd2, fcfsm, p, qq, delta, sl1, sl2, sl3, G[3], G[5])
     return _torque(nom, lp, G, q1, q2, w1, w2, ddqd1, ddqd2, s1, v1, s2, v2)
 
 
 @_lane
 def _torque(nom, lp, G, q1, q2, w1, w2, ddqd1, ddqd2, s1, v1, s2_, v2):
     """τ0, τ1, τ2 of eqs. (31)-(35), (67) from s and (K1 F^p + K2 H^q) ė, with the nominal
-    model's M0, C0 q̇, G0 (eq. 11; plants.two_link_kernel.two_link_terms)."""
-    l1, l2, m1, m2, I1, I2, grav = nom[0], nom[1], nom[2], nom[3], nom[4], nom[5], nom[6]
+    model's M0, C0 q̇, G0 (eq. 11; plants.two_link_kernel.two_link_scalars)."""
     s2, c2 = sincos(q2)
-    a = m2 * l1 * l2
-    M00 = (m1 + m2) * l1 * l1 + m2 * l2 * l2 + 2.0 * a * c2 + I1
-    M01 = m2 * l2 * l2 + a * c2
+    M00, M01, M11, cq1, cq2, g01, g02 = two_link_scalars(nom[0], nom[1], nom[2], nom[3], nom[4], nom[5], nom[6],
+                                                         sincos(q1)[1], s2, c2, sincos(q1 + q2)[1], w1, w2)
     M10 = M01
-    M11 = m2 * l2 * l2 + I2
-    cq1 = -a * s2 * w2 * (2.0 * w1 + w2)
-    cq2 = a * s2 * w1 * w1
-    c12 = sincos(q1 + q2)[1]
-    g01 = (m1 + m2) * grav * l1 * sincos(q1)[1] + m2 * grav * l2 * c12
-    g02 = m2 * l2 * grav * c12
     r = lp[LW.r]
     gamma, s0, m0s = lp[LW.gamma], lp[LW.s0], lp[LW.M0_scalar]
     kk, b0, b1, b2 = lp[LW.k], lp[LW.b0], lp[LW.b1], lp[LW.b2]
@@ -176,7 +120,7 @@ def _torque(nom, lp, G, q1, q2, w1, w2, ddqd1, ddqd2, s1, v1, s2_, v2):
     t02 = cq2 + g02
     t11 = -G[0] * _sig(s1, r)
     t12 = -G[1] * _sig(s2_, r)
-    acc = 0.0
+    acc = 0.0  # controllers._common.matvec_add, n = 2
     acc += M00 * ddqd1
     acc += M01 * ddqd2
     t01 += 1.0 * acc
@@ -192,26 +136,23 @@ def _torque(nom, lp, G, q1, q2, w1, w2, ddqd1, ddqd2, s1, v1, s2_, v2):
     acc += M10 * v1
     acc += M11 * v2
     t12 += -1.0 * acc
-    nq = 0.0
+    nq = 0.0  # controllers._common.norm, norm_sum
     nq += q1 * q1
     nq += q2 * q2
     ndq = 0.0
     ndq += w1 * w1
     ndq += w2 * w2
-    ndq = math.sqrt(ndq)
     ns = 0.0
     x = t01 + t11
     ns += x * x
     x = t02 + t12
     ns += x * x
-    u = (kk + b0 + b1 * math.sqrt(nq) + b2 * ndq * ndq + gamma * math.sqrt(ns)) / (1.0 - gamma)
+    u = robust_gain(kk, b0, b1, b2, gamma, math.sqrt(nq), math.sqrt(ndq), math.sqrt(ns))  # eq. (34)
     nsig = 0.0
     nsig += s1 * s1
     nsig += s2_ * s2_
-    denom = math.sqrt(nsig) + s0
-    t21 = -s1 / denom * u if denom > 0.0 else 0.0
-    t22 = -s2_ / denom * u if denom > 0.0 else 0.0
-    return t01 + t11 + t21, t02 + t12 + t22
+    denom = math.sqrt(nsig) + s0  # eq. (67)
+    return (t01 + t11 + boundary_layer_torque(s1, denom, u), t02 + t12 + boundary_layer_torque(s2_, denom, u))
 
 
 # rows of a block's lane table Z (row j of lane l at Z[j * LANES + l]: one array, compile-time
@@ -224,6 +165,17 @@ _S = 17  # stage state (4)
 _K = 21  # stage slopes, 4 stages x (q̇1, q̇2, q̈1, q̈2)
 _OK = 37  # 1.0 while M(q) stayed positive definite
 _A = 38  # the metrics accumulator (fxsmc.metrics layout)
+
+
+@_lane
+def _law_lanes(half, fcfsm, Z, nomt, lpt, Gt, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2):
+    """:func:`_law` on every lane into the command rows."""
+    L = LANES
+    for l in range(L):
+        c1, c2 = _law(half, fcfsm, nomt, lpt, Gt, Z[(_X + 0) * L + l], Z[(_X + 1) * L + l], Z[(_X + 2) * L + l],
+                      Z[(_X + 3) * L + l], qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
+        Z[(_CMD + 0) * L + l] = c1
+        Z[(_CMD + 1) * L + l] = c2
 
 
 @_lane
@@ -284,6 +236,7 @@ def _block(arm, first, runs_total, nom, lp, G, ref_kind, ref_par, dist_kind, dis
     lpt = (lp[LW.fcfsm], lp[LW.p], lp[LW.q], lp[LW.delta], lp[LW.r], lp[LW.l1], lp[LW.l2], lp[LW.l3], lp[LW.gamma],
            lp[LW.s0], lp[LW.M0_scalar], lp[LW.k], lp[LW.b0], lp[LW.b1], lp[LW.b2], lp[LW.half], lp[LW.chord])
     half = lp[LW.half] > 0.0
+    fcfsm = lp[LW.fcfsm] > 0.0
     Gt = (G[0, 0], G[0, 1], G[1, 0], G[1, 1], G[2, 0], G[2, 1])
     to_control = 0
     for k in range(n_samples):
@@ -301,18 +254,17 @@ def _block(arm, first, runs_total, nom, lp, G, ref_kind, ref_par, dist_kind, dis
             first_ctrl = Z[(_A + size + CTRL_COUNT) * L] == 0.0
             # the law's data as tuples (registers): loads from arrays inside the lane loop would
             # need alias checks against the stores into Z
-            if half:  # two loops instead of a branch per lane: LLVM does not unswitch it
-                for l in range(L):
-                    c1, c2 = _law_half(nomt, lpt, Gt, Z[(_X + 0) * L + l], Z[(_X + 1) * L + l], Z[(_X + 2) * L + l],
-                                       Z[(_X + 3) * L + l], qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
-                    Z[(_CMD + 0) * L + l] = c1
-                    Z[(_CMD + 1) * L + l] = c2
+            # the exponent case and the surface as compile-time choices: four loops, no test per lane
+            # (LLVM does not unswitch the loop itself)
+            if half:
+                if fcfsm:
+                    _law_lanes(True, True, Z, nomt, lpt, Gt, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
+                else:
+                    _law_lanes(True, False, Z, nomt, lpt, Gt, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
+            elif fcfsm:
+                _law_lanes(False, True, Z, nomt, lpt, Gt, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
             else:
-                for l in range(L):
-                    c1, c2 = _law(nomt, lpt, Gt, Z[(_X + 0) * L + l], Z[(_X + 1) * L + l], Z[(_X + 2) * L + l],
-                                  Z[(_X + 3) * L + l], qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
-                    Z[(_CMD + 0) * L + l] = c1
-                    Z[(_CMD + 1) * L + l] = c2
+                _law_lanes(False, False, Z, nomt, lpt, Gt, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
             for l in range(L):
                 q1, q2 = Z[(_X + 0) * L + l], Z[(_X + 1) * L + l]
                 c1, c2 = Z[(_CMD + 0) * L + l], Z[(_CMD + 1) * L + l]

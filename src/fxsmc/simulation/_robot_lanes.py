@@ -122,10 +122,10 @@ def _step_euler(kf, Zf, ft, X, Xs, K, held, t, dt, dist_kind, dist_par, dist):
 
 
 @_inline
-def _law(half, fcfsm, lp, G, X, Zt, tt, ref, LAW, CMD, m0s):
+def _law(half, fcfsm, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc):
     """τ of eqs. (30)-(35), (67) (or 70) of every lane into CMD, in the order of
     controllers.fcfsmc.fixed_time_smc_law. ``half``: p = 0.5, q = 1.5 as literals (see the module
-    docstring); ``fcfsm``: the surface (25), else (27)."""
+    docstring); ``fcfsm``: the surface (25), else (27); ``acc`` scratch of 4 LANES."""
     L = LANES
     n = G.shape[1]
     p = 0.5 if half else lp[LW.p]
@@ -143,33 +143,41 @@ def _law(half, fcfsm, lp, G, X, Zt, tt, ref, LAW, CMD, m0s):
             LAW[(T0 + i) * L + l] = Zt[(tcq + i) * L + l] + Zt[(tg + i) * L + l]
         for l in range(L):  # its own loop: sig^r is a pow call (r = 1.2 of Table 1), which LLVM does not vectorise
             LAW[(T1 + i) * L + l] = -k0 * _sig(LAW[(S + i) * L + l], r)
-    # eqs. (31), (32): τ0 += M0 q̈_d, τ1 -= M0 v (controllers._common.matvec_add, M0 of apply_m0_reading)
+    # eqs. (31), (32): τ0 += M0 q̈_d, τ1 -= M0 v (controllers._common.matvec_add, M0 of apply_m0_reading);
+    # the lanes innermost (a vector of 8), each lane's sum over j in the generic order
     for i in range(n):
         for l in range(L):
-            a0 = 0.0
-            a1 = 0.0
-            for j in range(n):
+            acc[l] = 0.0
+            acc[L + l] = 0.0
+        for j in range(n):
+            ddqd = ref[2, j]
+            for l in range(L):
                 mij = (m0s if i == j else 0.0) if m0s > 0.0 else Zt[(tM + i * n + j) * L + l]
-                a0 += mij * ref[2, j]
-                a1 += mij * LAW[(V + j) * L + l]
-            LAW[(T0 + i) * L + l] += 1.0 * a0
-            LAW[(T1 + i) * L + l] += -1.0 * a1
+                acc[l] += mij * ddqd
+                acc[L + l] += mij * LAW[(V + j) * L + l]
+        for l in range(L):
+            LAW[(T0 + i) * L + l] += 1.0 * acc[l]
+            LAW[(T1 + i) * L + l] += -1.0 * acc[L + l]
+    # ||q||, ||q̇||, ||τ0 + τ1||, ||s|| (controllers._common.norm, norm_sum), summed over i in order
+    for l in range(4 * L):
+        acc[l] = 0.0
+    for i in range(n):
+        for l in range(L):
+            qi, dqi = X[i * L + l], X[(n + i) * L + l]
+            x = LAW[(T0 + i) * L + l] + LAW[(T1 + i) * L + l]
+            si = LAW[(S + i) * L + l]
+            acc[l] += qi * qi
+            acc[L + l] += dqi * dqi
+            acc[2 * L + l] += x * x
+            acc[3 * L + l] += si * si
     gamma, s0, kk, b0, b1, b2 = lp[LW.gamma], lp[LW.s0], lp[LW.k], lp[LW.b0], lp[LW.b1], lp[LW.b2]
     for l in range(L):
-        nq = 0.0
-        ndq = 0.0
-        n01 = 0.0
-        ns = 0.0
-        for i in range(n):  # controllers._common.norm, norm_sum
-            nq += X[i * L + l] * X[i * L + l]
-            ndq += X[(n + i) * L + l] * X[(n + i) * L + l]
-            x = LAW[(T0 + i) * L + l] + LAW[(T1 + i) * L + l]
-            n01 += x * x
-            ns += LAW[(S + i) * L + l] * LAW[(S + i) * L + l]
-        u = robust_gain(kk, b0, b1, b2, gamma, math.sqrt(nq), math.sqrt(ndq), math.sqrt(n01))
-        denom = math.sqrt(ns) + s0
-        for i in range(n):
-            t2 = boundary_layer_torque(LAW[(S + i) * L + l], denom, u)
+        u = robust_gain(kk, b0, b1, b2, gamma, math.sqrt(acc[l]), math.sqrt(acc[L + l]), math.sqrt(acc[2 * L + l]))
+        acc[l] = u
+        acc[L + l] = math.sqrt(acc[3 * L + l]) + s0  # the denominator of eq. (67)
+    for i in range(n):
+        for l in range(L):
+            t2 = boundary_layer_torque(LAW[(S + i) * L + l], acc[L + l], acc[l])
             CMD[i * L + l] = LAW[(T0 + i) * L + l] + LAW[(T1 + i) * L + l] + t2
 
 
@@ -187,7 +195,7 @@ def _finish(A, accs, codes, done, run_of, alive, l, code, k):
 @_cached
 @njit(_nrt=False, error_model="numpy", nogil=True)
 def _block(kf, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max,
-           cfg, x0, accs, codes, done, Zf, Zt, X, Xs, K, HELD, CMD, LAW, ref, dist, e, tau, cmd, A, run_of, alive):
+           cfg, x0, accs, codes, done, Zf, Zt, X, Xs, K, HELD, CMD, LAW, ref, dist, e, tau, cmd, acc, A, run_of, alive):
     """Runs first .. first + LANES - 1 (the last lanes repeat the last run past the end); every
     buffer after ``done`` is this block's own (:func:`run_robot_lanes` allocates them)."""
     L = LANES
@@ -233,13 +241,13 @@ def _block(kf, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_pa
             # the exponent case and the surface as compile-time choices: four loops, no test per lane
             if half:
                 if fcfsm:
-                    _law(True, True, lp, G, X, Zt, tt, ref, LAW, CMD, m0s)
+                    _law(True, True, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
                 else:
-                    _law(True, False, lp, G, X, Zt, tt, ref, LAW, CMD, m0s)
+                    _law(True, False, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
             elif fcfsm:
-                _law(False, True, lp, G, X, Zt, tt, ref, LAW, CMD, m0s)
+                _law(False, True, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
             else:
-                _law(False, False, lp, G, X, Zt, tt, ref, LAW, CMD, m0s)
+                _law(False, False, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
             for l in range(L):
                 if not alive[l]:
                     continue
@@ -314,5 +322,5 @@ def run_robot_lanes(kf, kt, ft, tt, pars, nom, lp, G, ref_kind, ref_par, dist_ki
         _block(kf, kt, ft, tt, b * L, runs, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max, cfg,
                x0, accs, codes, done, np.zeros(ft[FT.size] * L), np.zeros(tt[TT.size] * L), np.zeros(2 * n * L),
                np.zeros(2 * n * L), np.zeros(4 * 2 * n * L), np.zeros(n * L), np.zeros(n * L),
-               np.zeros(LAW_BLOCKS * n * L), np.zeros((3, n)), np.zeros((3, n)), np.zeros(n), np.zeros(n), np.zeros(n),
+               np.zeros(LAW_BLOCKS * n * L), np.zeros((3, n)), np.zeros((3, n)), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(4 * L),
                np.zeros((L, width)), np.zeros(L, dtype=np.int64), np.ones(L, dtype=np.bool_))

@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numba
 import numpy as np
 from numba import prange
+from numba.core.errors import NumbaExperimentalFeatureWarning
 
 from .._jit import jit
 from .._kinds import INTEGRATOR_DOPRI5, INTEGRATOR_EULER, INTEGRATOR_RK4, STATUS_OK, VELOCITY_TRUE
@@ -313,10 +315,12 @@ def simulate_batch(
                     system.disturbance.kind, dist_pars[a:b], system.tau_max, cfg, prep.cfg, kept[a:b], x0[a:b],
                     accs[a:b], records, codes[a:b], done[a:b], a)
             if lanes and engine == "robot":
-                _robot_lanes.run_robot_lanes(kernels.forward, kernels.terms, ft, tt, plant_pars[a:b], nom, lp, G,
-                                             system.reference.kind, system.reference.par, system.disturbance.kind,
-                                             system.disturbance.par, system.tau_max, prep.cfg, x0[a:b], accs[a:b],
-                                             codes[a:b], done[a:b])
+                with warnings.catch_warnings():  # the lane kernels come as first-class functions, "experimental" in Numba
+                    warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
+                    _robot_lanes.run_robot_lanes(kernels.forward, kernels.terms, ft, tt, plant_pars[a:b], nom, lp, G,
+                                                 system.reference.kind, system.reference.par, system.disturbance.kind,
+                                                 system.disturbance.par, system.tau_max, prep.cfg, x0[a:b], accs[a:b],
+                                                 codes[a:b], done[a:b])
             elif lanes:
                 _lanes.run_lanes(arm[a:b], nom, lp, G, system.reference.kind, system.reference.par,
                                  system.disturbance.kind, system.disturbance.par, system.tau_max, prep.cfg, x0[a:b],

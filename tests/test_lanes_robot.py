@@ -1,0 +1,126 @@
+"""Robot batches in SIMD lanes (simulation._robot_lanes, plants.straight_lanes) against the generic
+loop: the same starts give the same metrics to rounding, and the fall-back rules name their reason."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from fxsmc import FixedTSMC, ParameterError, simulate_batch
+from fxsmc.scenario import load
+from fxsmc.simulation.sensors import Sensor
+
+
+@pytest.fixture(scope="module")
+def panda():
+    sc = load("examples/panda_fcfsmc.toml")
+    return sc.plant, sc.controller, sc.reference
+
+
+def starts(runs, seed=3):
+    rng = np.random.default_rng(seed)
+    q0 = np.array([0.2, -0.45, 0.1, -2.0, -0.2, 2.15, 0.7])
+    return q0 + rng.uniform(-0.3, 0.3, (runs, 7)), rng.uniform(-0.5, 0.5, (runs, 7))
+
+
+def test_lane_kernels_equal_the_scalar_straight_line_kernels(panda):
+    """The lane printer and the scalar printer of the same graphs: ABA and the terms agree to a few
+    ulps (libm's sin/cos against the lanes' sincos), the pivot flag stays set on a regular arm."""
+    from fxsmc.plants.straight_kernels import straight_kernels
+    from fxsmc.plants.straight_lanes import FORWARD_TABLE, LANES, TERMS_TABLE, lane_kernels, table_rows
+
+    robot = panda[0]
+    par, n = robot.params(), robot.n
+    lanes, scalar = lane_kernels(par), straight_kernels(par, "numba")
+    ft = dict(zip(FORWARD_TABLE.names, table_rows("forward", par.size, n)))
+    tt = dict(zip(TERMS_TABLE.names, table_rows("terms", par.size, n)))
+    q, dq = starts(LANES, seed=5)
+    f = np.random.default_rng(6).uniform(-20, 20, (LANES, n))
+    Zf, Zt = np.zeros((ft["size"], LANES)), np.zeros((tt["size"], LANES))
+    for Z, rows in ((Zf, ft), (Zt, tt)):
+        Z[:par.size] = par[:, None]
+        Z[rows["q"]:rows["q"] + n], Z[rows["dq"]:rows["dq"] + n] = q.T, dq.T
+    Zf[ft["f"]:ft["f"] + n], Zf[ft["ok"]] = f.T, 1.0
+    lanes.module.forward(Zf.reshape(-1))
+    lanes.module.terms(Zt.reshape(-1))
+    ddq, M, cq, g, work = np.zeros(n), np.zeros((n, n)), np.zeros(n), np.zeros(n), np.zeros(1)
+    for l in range(LANES):
+        assert scalar.forward(par, q[l], dq[l], f[l], ddq, work)
+        np.testing.assert_allclose(Zf[ft["ddq"]:ft["ddq"] + n, l], ddq, rtol=1e-12, atol=1e-12)
+        scalar.terms(par, q[l], dq[l], M, cq, g, work)
+        np.testing.assert_allclose(Zt[tt["M"]:tt["M"] + n * n, l], M.ravel(), rtol=1e-13, atol=1e-14)
+        np.testing.assert_allclose(Zt[tt["cq"]:tt["cq"] + n, l], cq, rtol=1e-12, atol=1e-13)
+        np.testing.assert_allclose(Zt[tt["g"]:tt["g"] + n, l], g, rtol=1e-13, atol=1e-13)
+    assert np.all(Zf[ft["ok"]] == 1.0)
+
+
+# ABA (lanes) against CRBA + Cholesky (generic loop), and sincos against libm: differences at
+# rounding level, which the closed loop (a boundary layer of high gain, s0 = 0.05) amplifies
+# like any rounding: the yardstick is the generic loop's own change when every start moves by one
+# part in 1e15 (measured: torque extremes and total variation about 1e-7 relative either way,
+# MAE 2e-12). The lanes must stay within 10 times that. Fixed TSMC under saturation (the third
+# case) is chaotic on the Panda, its yardstick large (a start moved by 1e-15 changes the total
+# variation by 15 %): that case checks the code path (saturation, control period, eq. 70), not
+# the digits.
+ROBOT_CASES = [
+    (None, dict(dt=1e-4)),
+    (dict(M0="scalar", p=0.6, q=1.4, s0=0.05), dict(dt=1e-4, integrator="euler")),
+    ("fixed-tsmc", dict(dt=1e-4, torque_limit=80.0, control_period=5e-4)),
+]
+
+
+@pytest.mark.parametrize("change, kw", ROBOT_CASES)
+def test_robot_lane_path_agrees_with_the_generic_loop(panda, change, kw):
+    robot, law, ref = panda
+    if change == "fixed-tsmc":
+        v = law.parameter_values()
+        law = FixedTSMC(model=law.model, p=0.7, delta1=0.05, b0=v["b0"], b2=v["b2"], m1=law.m1, m2=law.m2, s0=0.05)
+    elif change:
+        law = dataclasses.replace(law, **change)
+    q0s, dq0s = starts(17)  # two full lane groups and a partial one
+    pars = np.stack([dataclasses.replace(robot, payload_mass=m).params() for m in np.linspace(0.0, 3.0, 17)])
+    run = dict(q0s=q0s, dq0s=dq0s, plant_params=pars, t_final=0.15, settling_threshold=2e-2, **kw)
+    g = simulate_batch(robot, law, ref, fast=False, **run)
+    f = simulate_batch(robot, law, ref, threads=1, **run)
+    f2 = simulate_batch(robot, law, ref, threads=2, chunk=9, **run)
+    assert f.info["path"] == "lanes" and g.info["path"] == "generic"
+    for name in ("settling_time", "torque_min", "torque_max", "total_variation", "mae", "energy_sum", "chattering"):
+        assert np.array_equal(getattr(f, name), getattr(f2, name), equal_nan=True), name  # threads: bitwise
+    assert list(f.status) == list(g.status) == ["ok"] * 17
+    assert np.array_equal(f.settling_time, g.settling_time, equal_nan=True)
+    assert np.isfinite(f.settling_time).any()  # some joints settle: the comparison has teeth
+    nudged = simulate_batch(robot, law, ref, fast=False, **dict(run, q0s=q0s * (1.0 + 1e-15)))
+    for name in ("torque_min", "torque_max", "max_torque_jump", "total_variation", "mae", "energy_sum",
+                 "energy_integral", "chattering", "saturated_fraction"):
+        lanes, generic, yardstick = getattr(f, name), getattr(g, name), getattr(nudged, name)
+        finite = np.isfinite(generic)
+        assert np.array_equal(finite, np.isfinite(lanes)), name
+        allowed = 10.0 * np.max(np.abs(yardstick - generic)[finite]) + 1e-12 * np.max(np.abs(generic[finite]))
+        assert np.max(np.abs(lanes - generic)[finite]) <= allowed, name
+
+
+def test_robot_lanes_stop_a_diverging_lane_like_the_generic_loop(panda):
+    robot, law, ref = panda
+    q0s, dq0s = starts(9)
+    dq0s[4, 2] = 1e7  # beyond the divergence limit after one step
+    g = simulate_batch(robot, law, ref, q0s=q0s, dq0s=dq0s, t_final=0.01, dt=1e-4, fast=False)
+    f = simulate_batch(robot, law, ref, q0s=q0s, dq0s=dq0s, t_final=0.01, dt=1e-4)
+    assert f.info["path"] == "lanes"
+    assert list(f.status) == list(g.status) == ["ok"] * 4 + ["diverged"] + ["ok"] * 4
+    assert f.message[4] == g.message[4]
+    np.testing.assert_allclose(f.mae, g.mae, rtol=1e-10)
+
+
+def test_robot_lane_fall_backs_name_their_reason(panda):
+    robot, law, ref = panda
+    q0s = starts(2)[0]
+    rough = dataclasses.replace(robot, friction_coulomb=0.5)
+    b = simulate_batch(rough, law, ref, q0s=q0s, t_final=0.002, dt=1e-4)
+    assert b.info["path"] == "generic"
+    with pytest.raises(ParameterError, match="Coulomb friction"):
+        simulate_batch(rough, law, ref, q0s=q0s, t_final=0.002, dt=1e-4, fast=True)
+    with pytest.raises(ParameterError, match="the robot's dynamics are not"):
+        simulate_batch(dataclasses.replace(robot, dynamics="generic"), law, ref, q0s=q0s, t_final=0.002, dt=1e-4,
+                       fast=True)
+    with pytest.raises(ParameterError, match="the sensor is not exact"):
+        simulate_batch(robot, law, ref, q0s=q0s, t_final=0.002, dt=1e-4, sensor=Sensor(encoder_bits=16), fast=True)
