@@ -2,10 +2,14 @@
 dt = 1e-4 (2e7 trajectory-steps), in trajectory-steps per second, against the same closed loop
 in plain C (gcc -O2, serial; and with OpenMP on 2 threads), all measured in this run; then
 adaptive DOPRI5 with per-start step control over the same starts, and the dask backend of
-``fxsmc verify`` (local cluster, 2 workers) against its threaded backend on one sweep.
+``fxsmc verify`` (local cluster, 2 workers) against its threaded backend on one sweep; then the
+Panda batch of issue #19 (examples/panda_fcfsmc.toml, 1000 starts x 1 s at dt = 1e-4, RK4): the
+robot lanes against the generic loop (on 200 of the starts; trajectory-steps per second compare).
 
-    python benchmarks/bench_batch.py              # about 2 minutes on 2 cores
+    python benchmarks/bench_batch.py              # about 4 minutes on 2 cores
     python benchmarks/bench_batch.py --no-dask    # without the dask comparison
+    python benchmarks/bench_batch.py --panda      # the Panda rows only
+    python benchmarks/bench_batch.py --cold       # and the first Panda lane batch with an empty compiled cache
 """
 
 from __future__ import annotations
@@ -139,5 +143,87 @@ def dask_overhead(q0s, dq0s):
           f"{walls['dask']:.2f} s ({walls['dask'] / walls['local']:.2f}x, cluster start included); rows identical: {same}")
 
 
+PANDA_RUNS, PANDA_T, PANDA_GENERIC_RUNS = 1000, 1.0, 200
+
+
+def panda_starts(runs):
+    rng = np.random.default_rng(0)
+    q0 = np.array([0.2, -0.45, 0.1, -2.0, -0.2, 2.15, 0.7])
+    return q0 + rng.uniform(-0.3, 0.3, (runs, 7)), rng.uniform(-0.5, 0.5, (runs, 7))
+
+
+def panda() -> None:
+    """Issue #19's "Panda batch" row: the robot lanes (simulation._robot_lanes) against the generic
+    loop, both measured here; the generic loop on the first PANDA_GENERIC_RUNS starts."""
+    import os
+
+    from fxsmc.scenario import load
+
+    print(f"\nload average before the Panda rows: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    sc = load(HERE.parent / "examples" / "panda_fcfsmc.toml")
+    robot, law, ref = sc.plant, sc.controller, sc.reference
+    q0s, dq0s = panda_starts(PANDA_RUNS)
+    run = dict(t_final=PANDA_T, dt=1e-4, integrator="rk4", settling_threshold=1e-3)
+    for fast in (False, True):  # compile
+        simulate_batch(robot, law, ref, q0s=q0s[:2], dq0s=dq0s[:2], fast=fast, **dict(run, t_final=0.01))
+    rows = []
+    for threads in (1, 2):
+        m = PANDA_GENERIC_RUNS
+        wall, b = best_of(lambda: simulate_batch(robot, law, ref, q0s=q0s[:m], dq0s=dq0s[:m], threads=threads, fast=False,
+                                                 **run), repeat=1)
+        rows.append((f"generic, {threads} thread(s), {m} starts", wall, b))
+    for threads in (1, 2):
+        wall, b = best_of(lambda: simulate_batch(robot, law, ref, q0s=q0s, dq0s=dq0s, threads=threads, **run), repeat=1)
+        assert b.info["path"] == "lanes"
+        rows.append((f"lanes (SIMD), {threads} thread(s), {PANDA_RUNS} starts", wall, b))
+    print(f"Panda FCFSMC, RK4 dt = 1e-4, {PANDA_T:g} s per start (goal: {PANDA_RUNS} starts on 2 threads <= 3 s, >= 3e6 "
+          f"trajectory-steps/s)")
+    print(f"{'':40s} {'wall (s)':>9s} {'traj-steps/s':>13s} {'vs generic':>11s}")
+    base = {1: rows[0][2].info["throughput_traj_steps_per_s"], 2: rows[1][2].info["throughput_traj_steps_per_s"]}
+    for name, wall, b in rows:
+        rate = b.info["throughput_traj_steps_per_s"]
+        threads = b.info["threads"]
+        print(f"{name:40s} {wall:9.3f} {rate:13.3g} {rate / base[threads]:10.2f}x")
+    g, f = rows[0][2], rows[2][2]
+    m = PANDA_GENERIC_RUNS
+    same = np.array_equal(g.settling_time, f.settling_time[:m], equal_nan=True)
+    worst = max(float(np.nanmax(np.abs(getattr(f, k)[:m] - getattr(g, k)) / np.abs(getattr(g, k))))
+                for k in ("mae", "energy_sum", "torque_max"))
+    print(f"lanes vs generic on the {m} common starts: settling times identical {same}; largest relative difference "
+          f"of MAE, energy, max torque {worst:.2g}; statuses equal {list(g.status) == list(f.status[:m])}")
+
+
+_COLD = """
+import time, numpy as np
+from fxsmc import simulate_batch
+from fxsmc.scenario import load
+sc = load({toml!r})
+t = time.perf_counter()
+b = simulate_batch(sc.plant, sc.controller, sc.reference, q0s=np.repeat([sc.simulation['q0']], 8, 0), t_final=0.01,
+                   dt=1e-4, fast={fast})
+print(b.info['path'], time.perf_counter() - t)
+"""
+
+
+def cold() -> None:
+    """Seconds of the first Panda batch in a fresh process with an empty compiled cache (lane
+    kernels, lane engine and everything they import), lanes and generic."""
+    import os
+    import subprocess
+
+    toml = str(HERE.parent / "examples" / "panda_fcfsmc.toml")
+    for fast in (True, False):
+        with tempfile.TemporaryDirectory() as cache:
+            env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+            out = subprocess.check_output([sys.executable, "-c", _COLD.format(toml=toml, fast=fast)], env=env).decode()
+            path, seconds = out.split()[-2:]
+            print(f"first Panda batch, empty NUMBA_CACHE_DIR, {path} path: {float(seconds):.1f} s "
+                  f"(load average {os.getloadavg()[0]:.2f})")
+
+
 if __name__ == "__main__":
-    main(dask="--no-dask" not in sys.argv)
+    if "--panda" not in sys.argv:
+        main(dask="--no-dask" not in sys.argv)
+    panda()
+    if "--cold" in sys.argv:
+        cold()
