@@ -15,18 +15,21 @@ has no calls that stop LLVM from vectorising it across the lanes:
   cannot vectorise, so a batch with Coulomb friction (fc != 0 in any run) keeps the generic path
   (``simulation.batch._lanes_do_not_apply`` says so).
 
-Kernels (``P`` the packed model of each lane, :mod:`fxsmc.plants.robot_model`, as rows):
+Kernels, each taking its lane table ``Z`` (one flat array, :func:`table_rows`: the packed model
+of each lane (:mod:`fxsmc.plants.robot_model`) in its first rows, then the inputs and outputs
+at compile-time row offsets, so that LLVM sees that the rows do not overlap and vectorises with
+no runtime alias checks; measured on the Panda, tables as separate arrays did not vectorise):
 
-* ``forward(P, Q, DQ, F, DDQ, OK)``  ABA: q̈ = M^-1 (f - C q̇ - G - τ_f), OK[l] = 0.0 where a pivot
-  is not positive (left as it is elsewhere: the caller sets it to 1.0 once);
-* ``terms(P, Q, DQ, M, CQ, G)``  M (rows i n + j), C q̇ + τ_f and G, the law's model terms.
+* ``forward(Z)``  ABA (rows q, q̇, f -> q̈), q̈ = M^-1 (f - C q̇ - G - τ_f); the ok row is set
+  to 0.0 where a pivot is not positive (left as it is elsewhere: the caller sets it to 1.0);
+* ``terms(Z)``  rows q, q̇ -> M (rows i n + j), C q̇ + τ_f and G: the law's model terms.
 
-Both are compiled with a fixed signature (:data:`FORWARD_SIGNATURE`, :data:`TERMS_SIGNATURE`) and
-reach the lane engine (:mod:`fxsmc.simulation._robot_lanes`) as function pointers, so that engine
-compiles once for every robot. The source is written once per structure to
-``<cache>/fxsmc_straight/lanes_<hash>.py`` (the hash of :func:`straight_kernels.structure_hash`:
-the folded model and the package's sources, this printer included), and Numba's cache keeps the
-machine code beside it; nothing is generated or compiled until a batch takes the lane path.
+Both are compiled with :data:`SIGNATURE` and reach the lane engine
+(:mod:`fxsmc.simulation._robot_lanes`) as function pointers, so that engine compiles once for
+every robot. The source is written once per structure to ``<cache>/fxsmc_straight/lanes_<hash>.py``
+(the hash of :func:`straight_kernels.structure_hash`: the folded model and the package's
+sources, this printer included), and Numba's cache keeps the machine code beside it; nothing
+is generated or compiled until a batch takes the lane path.
 """
 
 from __future__ import annotations

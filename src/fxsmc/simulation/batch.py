@@ -215,9 +215,10 @@ def simulate_batch(
     threads : worker threads (default: Numba's, one per core); results do not depend on it.
     chunk : runs per parallel call (progress is reported after each).
     progress : called with the completed fraction.
-    fast : use the structure-of-arrays path of :mod:`._lanes` (8 runs per SIMD lane group;
-        same results up to libm rounding, tested) when it applies: the two-link arm under FCFSMC
-        or Fixed TSMC, fixed step, exact sensor, ideal actuator, no disturbance scale, no kept
+    fast : use a structure-of-arrays path (8 runs per SIMD lane group; same results up to
+        rounding, tested) when it applies: the two-link arm (:mod:`._lanes`) or a robot with
+        straight-line dynamics and no Coulomb friction (:mod:`._robot_lanes`) under FCFSMC or
+        Fixed TSMC, fixed step, exact sensor, ideal actuator, no disturbance scale, no kept
         trajectories; otherwise the generic path runs.
         None (default): whenever it applies; False: never; True: required (an error if not).
     t_final, dt, integrator, control_period, torque_limit, sensor, settling_threshold,
