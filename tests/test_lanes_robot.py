@@ -31,7 +31,7 @@ def test_lane_kernels_equal_the_scalar_straight_line_kernels(panda):
 
     robot = panda[0]
     par, n = robot.params(), robot.n
-    lanes, scalar = lane_kernels(par), straight_kernels(par, "numba")
+    lanes, scalar = lane_kernels(par), straight_kernels(par)
     ft = dict(zip(FORWARD_TABLE.names, table_rows("forward", par.size, n)))
     tt = dict(zip(TERMS_TABLE.names, table_rows("terms", par.size, n)))
     q, dq = starts(LANES, seed=5)

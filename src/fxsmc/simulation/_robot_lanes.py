@@ -39,7 +39,7 @@ from ..metrics import control_update, metrics_update
 from ..plants.straight_lanes import FT, TT
 from ..signals import signal_eval
 from ._lanes import LANES, LW
-from .tableaus import EULER_B, EULER_B_DENOMINATOR, RK4_A, RK4_B, RK4_B_DENOMINATOR, RK4_C
+from .tableaus import EULER_B, EULER_B_DENOMINATOR, RK4_A, RK4_B, RK4_B_DENOMINATOR, RK4_C, RK4_STAGES
 
 #: rows of the law's lane table, per joint: s, (K1 F^p + K2 H^q) ė, τ0, τ1
 LAW_S, LAW_V, LAW_T0, LAW_T1 = 0, 1, 2, 3
@@ -90,7 +90,8 @@ def _step_source(C, A, B, B_denominator) -> str:
              "    _slopes(kf, Zf, ft, X, K, 0, held, t, dist_kind, dist_par, dist)"]
     for s in range(1, stages):
         terms = "".join(f" + ({float(A[s, j])!r} * dt) * K[({j} * m + a) * L + l]" for j in range(s) if A[s, j] != 0.0)
-        lines += ["    for a in range(m):", "        for l in range(L):", f"            Xs[a * L + l] = X[a * L + l]{terms}",
+        lines += ["    for a in range(m):", "        for l in range(L):",
+                  f"            Xs[a * L + l] = X[a * L + l]{terms}",
                   f"    _slopes(kf, Zf, ft, Xs, K, {s}, held, t + {float(C[s])!r} * dt, dist_kind, dist_par, dist)"]
     weighted = " + ".join(f"{float(B[j])!r} * K[({j} * m + a) * L + l]" for j in range(stages))
     lines += [f"    h = dt / {float(B_denominator)!r}", "    for a in range(m):", "        for l in range(L):",
@@ -321,6 +322,6 @@ def run_robot_lanes(kf, kt, ft, tt, pars, nom, lp, G, ref_kind, ref_par, dist_ki
     for b in prange(blocks):
         _block(kf, kt, ft, tt, b * L, runs, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max, cfg,
                x0, accs, codes, done, np.zeros(ft[FT.size] * L), np.zeros(tt[TT.size] * L), np.zeros(2 * n * L),
-               np.zeros(2 * n * L), np.zeros(4 * 2 * n * L), np.zeros(n * L), np.zeros(n * L),
-               np.zeros(LAW_BLOCKS * n * L), np.zeros((3, n)), np.zeros((3, n)), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(4 * L),
-               np.zeros((L, width)), np.zeros(L, dtype=np.int64), np.ones(L, dtype=np.bool_))
+               np.zeros(2 * n * L), np.zeros(RK4_STAGES * 2 * n * L), np.zeros(n * L), np.zeros(n * L),
+               np.zeros(LAW_BLOCKS * n * L), np.zeros((3, n)), np.zeros((3, n)), np.zeros(n), np.zeros(n), np.zeros(n),
+               np.zeros(4 * L), np.zeros((L, width)), np.zeros(L, dtype=np.int64), np.ones(L, dtype=np.bool_))

@@ -280,7 +280,7 @@ def simulate_batch(
     counters = np.zeros((runs, 4), dtype=np.int64)
     chunk = runs if chunk is None else max(int(chunk), 1)
     why_not = _lanes_do_not_apply(plant, controller, prep, disturbance_scale, keep, plant_pars)
-    engine = _lane_engine(plant, controller, plant_pars)[0] if not why_not else ""
+    engine = _lane_engine(plant, controller, plant_pars)[0] if not why_not and fast is not False else ""
     if engine == "robot":
         from ..plants.straight_lanes import lane_kernels, table_rows
 
@@ -289,7 +289,7 @@ def simulate_batch(
             why_not = "the robot is too large to unroll into straight-line lane kernels"
     if fast and why_not:
         raise ParameterError(f"fast=True, but the lane path does not apply: {why_not}")
-    lanes = not why_not if fast is None else bool(fast)
+    lanes = bool(engine) and not why_not
     if lanes:
         gains = controller.gain_values()
         G = np.ascontiguousarray(np.stack([np.broadcast_to(np.asarray(gains[k], dtype=float), (n,)) for k in
