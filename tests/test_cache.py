@@ -31,8 +31,8 @@ def test_an_edit_in_another_file_recompiles_and_nothing_else_does(tmp_path):
     # plants/two_link_kernel.py: Numba's own stamp would serve the old kernel after this edit
     kernel = src / "fxsmc" / "plants" / "two_link_kernel.py"
     text = kernel.read_text()
-    assert "g[1] = m2 * l2 * grav * c12" in text
-    kernel.write_text(text.replace("g[1] = m2 * l2 * grav * c12", "g[1] = 2.0 * m2 * l2 * grav * c12"))
+    assert "g2 = m2 * l2 * grav * c12" in text
+    kernel.write_text(text.replace("g2 = m2 * l2 * grav * c12", "g2 = 2.0 * m2 * l2 * grav * c12"))
     g2, hits = _run(src)
     assert hits == 0
     assert g2 == 2.0 * g1
