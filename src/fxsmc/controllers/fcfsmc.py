@@ -35,6 +35,36 @@ P = PARAMETERS.index
 G = GAINS.index
 
 
+# The law's per-joint scalar pieces, inlined into fixed_time_smc_law (whole or split at its model
+# terms) and into the batch engine's SIMD lanes (simulation._lanes, simulation._robot_lanes): one
+# body of each equation. Passed literal exponents (the lanes' Table 1 case, p = 0.5, q = 1.5), the
+# exponent tests of functions._pow fold away at compile time and the square-root paths remain.
+@inline_kernel
+def surface_terms(e, de, fcfsm, p, qq, delta, l1, l2, l3, k1, k2):
+    """(s_i, (K1 F^p(e) + K2 H^q(e)) ė_i) of one joint: the surface (25) (``fcfsm``; s^p and f^p of
+    eqs. (15), (17)) or (27) (s1^p of eq. (26) and its slope), and the term of eq. (32)."""
+    if fcfsm:
+        sp = _s_p_l(e, p, delta, l1, l2, l3)
+        fp = _f_p_l(e, p, delta, l1, l2, l3)
+    else:
+        sp = _fixed_tsm(e, p, delta)
+        fp = _fixed_tsm_slope(e, p, delta)
+    return de + k1 * sp + k2 * _sig(e, qq), (k1 * fp + k2 * _h_q(e, qq)) * de
+
+
+@inline_kernel
+def robust_gain(k, b0, b1, b2, gamma, q_norm, dq_norm, tau01_norm):
+    """u of eq. (34) from ||q||, ||q̇|| and ||τ0 + τ1|| (γ of eq. 35)."""
+    return (k + b0 + b1 * q_norm + b2 * dq_norm * dq_norm + gamma * tau01_norm) / (1.0 - gamma)
+
+
+@inline_kernel
+def boundary_layer_torque(s_i, denom, u):
+    """τ2,i = -s_i / (||s|| + s0) u of eq. (67), ``denom`` = ||s|| + s0; 0 where denom = 0 (s = 0
+    of the unsmoothed eq. 33)."""
+    return -s_i / denom * u if denom > 0.0 else 0.0
+
+
 @inline_kernel
 def _surface_terms(par, gains, x, out, v):
     """s of the surface (25) or (27), v = (K1 F^p(e) + K2 H^q(e)) ė and τ1's reaching term
@@ -48,16 +78,8 @@ def _surface_terms(par, gains, x, out, v):
     for i in range(n):
         e = q[i] - x[IN.q_d, i]
         de = dq[i] - x[IN.dq_d, i]
-        k0, k1, k2 = gains[G.K0, i], gains[G.K1, i], gains[G.K2, i]
-        if fcfsm:
-            sp = _s_p_l(e, p, delta, l1, l2, l3)
-            fp = _f_p_l(e, p, delta, l1, l2, l3)
-        else:
-            sp = _fixed_tsm(e, p, delta)
-            fp = _fixed_tsm_slope(e, p, delta)
-        s[i] = de + k1 * sp + k2 * _sig(e, qq)  # eq. (25) / (27)
-        v[i] = (k1 * fp + k2 * _h_q(e, qq)) * de
-        tau1[i] = -k0 * _sig(s[i], r)
+        s[i], v[i] = surface_terms(e, de, fcfsm, p, qq, delta, l1, l2, l3, gains[G.K1, i], gains[G.K2, i])  # (25)/(27)
+        tau1[i] = -gains[G.K0, i] * _sig(s[i], r)
 
 
 @inline_kernel
@@ -69,11 +91,10 @@ def _switching(par, x, out):
     tau0, tau1, tau2 = out[OUT.part0], out[OUT.part1], out[OUT.part2]
     gamma = par[P.gamma]
     dq_norm = norm(dq)
-    u = (par[P.k] + par[P.b0] + par[P.b1] * norm(q) + par[P.b2] * dq_norm * dq_norm
-         + gamma * norm_sum(tau0, tau1)) / (1.0 - gamma)  # eq. (34)
+    u = robust_gain(par[P.k], par[P.b0], par[P.b1], par[P.b2], gamma, norm(q), dq_norm, norm_sum(tau0, tau1))  # (34)
     denom = norm(s) + par[P.s0]  # eq. (67); s0 = 0 is the unsmoothed eq. (33)
     for i in range(n):
-        tau2[i] = -s[i] / denom * u if denom > 0.0 else 0.0
+        tau2[i] = boundary_layer_torque(s[i], denom, u)
         tau[i] = tau0[i] + tau1[i] + tau2[i]
 
 
@@ -277,4 +298,4 @@ class FCFSMC(FixedTimeSMC):
 
 
 __all__ = ["FCFSMC", "FixedTimeSMC", "fixed_time_smc_law", "fixed_time_smc_begin", "fixed_time_smc_finish",
-           "fixed_time_smc_c"]
+           "fixed_time_smc_c", "surface_terms", "robust_gain", "boundary_layer_torque"]
