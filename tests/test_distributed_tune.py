@@ -31,7 +31,7 @@ optuna = pytest.importorskip("optuna")
 FXSMC = str(Path(sys.executable).parent / "fxsmc")
 STUDY = "fxsmc-tune-fcfsmc"
 LIMIT = 300  # bound on every wait, seconds
-FRESH = 0.4  # a trial takes about a second (dt = 5e-5): younger than this, a kill lands inside it
+FRESH = 0.15  # a trial takes 0.5-1 s quiet, more under load: younger than this, a kill lands inside it
 COMPLETE, FAIL, RUNNING = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL,
                            optuna.trial.TrialState.RUNNING)
 
@@ -166,7 +166,7 @@ def kill_mid_trial(proc, url, after: int) -> str:
 @pytest.mark.parametrize("kind", ["postgres", "journal"])
 def test_a_worker_killed_mid_trial_is_failed_retried_and_counted_once(kind, postgres, tmp_path):
     slow = scenario(trials=10)
-    slow["simulation"]["dt"] = 5e-5  # about a second a trial: a kill lands inside one
+    slow["simulation"]["dt"] = 1e-5  # 0.5-1 s a trial on a quiet machine (0.1-0.2 s at 5e-5): a kill lands inside one
     path, out = write(tmp_path / "sc.toml", slow), tmp_path / "out"
     url = postgres() if kind == "postgres" else str(out / "study.journal")  # the journal: the default with --workers 2
     extra = ["--storage", url] if kind == "postgres" else []
