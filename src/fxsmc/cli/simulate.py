@@ -42,7 +42,8 @@ def simulate(
         raise fail(f"the run produced non-finite values ({', '.join(bad)}; written as null in metrics.json); "
                    f"results written to {out}", EXIT_RUN)
     m = result.metrics
-    say(f"settling time {m.settling_time} s, total variation {m.total_variation:.4g}, MAE {m.mae:.4g}; wrote {out}")
+    settle = ", ".join("never" if t is None or t != t else f"{t:.4g}" for t in m.settling_time)
+    say(f"settling time [{settle}] s, total variation {m.total_variation:.4g}, MAE {m.mae:.4g}; wrote {out}")
 
 
 def write_run(result, out: Path) -> None:
