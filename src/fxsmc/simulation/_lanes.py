@@ -254,17 +254,14 @@ def _block(arm, first, runs_total, nom, lp, G, ref_kind, ref_par, dist_kind, dis
             first_ctrl = Z[(_A + size + CTRL_COUNT) * L] == 0.0
             # the law's data as tuples (registers): loads from arrays inside the lane loop would
             # need alias checks against the stores into Z
-            # the exponent case and the surface as compile-time choices: four loops, no test per lane
-            # (LLVM does not unswitch the loop itself)
+            # the exponent case as a compile-time choice: two loops, no exponent test per lane (LLVM
+            # does not unswitch the loop itself); the surface stays a select per lane: four loops (the
+            # surface a compile-time choice too) made the first batch's compile 2.3 times as long
+            # (fxsmc reproduce fixed-time with an empty cache: 181 s against 79 s) for no measured gain
             if half:
-                if fcfsm:
-                    _law_lanes(True, True, Z, nomt, lpt, Gt, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
-                else:
-                    _law_lanes(True, False, Z, nomt, lpt, Gt, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
-            elif fcfsm:
-                _law_lanes(False, True, Z, nomt, lpt, Gt, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
+                _law_lanes(True, fcfsm, Z, nomt, lpt, Gt, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
             else:
-                _law_lanes(False, False, Z, nomt, lpt, Gt, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
+                _law_lanes(False, fcfsm, Z, nomt, lpt, Gt, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
             for l in range(L):
                 q1, q2 = Z[(_X + 0) * L + l], Z[(_X + 1) * L + l]
                 c1, c2 = Z[(_CMD + 0) * L + l], Z[(_CMD + 1) * L + l]
