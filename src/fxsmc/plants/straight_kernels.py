@@ -248,18 +248,27 @@ def _temporary(path: Path) -> Path:
     return Path(name)
 
 
-def _numba_module(key: str, par):
-    path = cache_folder() / f"robot_{key}.py"
+def generated_module(stem: str, key: str, par, source):
+    """The module ``<cache>/<stem>_<key>.py`` imported, its text ``source(par)`` written first
+    (whole) if the file is not there; None for a model too large to unroll (:data:`MAX_NODES`)."""
+    path = cache_folder() / f"{stem}_{key}.py"
     if not path.exists():
-        text, nodes = python_source(par)
+        text, nodes = source(par)
         if nodes > MAX_NODES:
             return None
         _write_whole(path, text)
-    name = f"fxsmc_straight_{key}"
+    name = f"fxsmc_{stem}_{key}"
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)
+    return module
+
+
+def _numba_module(key: str, par):
+    module = generated_module("robot", key, par, python_source)
+    if module is None:
+        return None
     return StraightKernels("numba", module.terms, module.forward, module.inverse, module.gravity, module.model_terms)
 
 

@@ -34,9 +34,7 @@ is generated or compiled until a batch takes the lane path.
 
 from __future__ import annotations
 
-import importlib.util
 import re
-import sys
 import threading
 
 import numpy as np
@@ -44,7 +42,7 @@ from numba import types
 
 from .._layout import Layout
 
-from .straight_kernels import MAX_NODES, _write_whole, cache_folder, structure_hash
+from .straight_kernels import MAX_NODES, generated_module, structure_hash
 from .straight_line import Arm, forward_graph, terms_graph
 
 #: runs side by side (the width of simulation._lanes)
@@ -169,18 +167,8 @@ def lane_kernels(par):
 
 
 def _load(key: str, par):
-    path = cache_folder() / f"lanes_{key}.py"
-    if not path.exists():
-        text, nodes = lane_source(par)
-        if nodes > MAX_NODES:
-            return None
-        _write_whole(path, text)
-    name = f"fxsmc_straight_lanes_{key}"
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return LaneKernels(module)
+    module = generated_module("lanes", key, par, lane_source)
+    return None if module is None else LaneKernels(module)
 
 
 __all__ = ["LANES", "lane_kernels", "lane_source", "LaneKernels", "SIGNATURE", "KERNELS", "table_rows",

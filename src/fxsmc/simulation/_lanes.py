@@ -347,21 +347,26 @@ def _block(arm, first, runs_total, nom, lp, G, ref_kind, ref_par, dist_kind, dis
                 if Z[_OK * L + l] == 0.0:
                     _finish(Z, accs, codes, done, run_of, alive, l, STATUS_SINGULAR, k + 1)
                 else:
-                    code = STATUS_OK
-                    for j in range(4):
-                        v = Z[(_X + j) * L + l]
-                        if not math.isfinite(v):
-                            code = STATUS_NONFINITE
-                            break
-                        if abs(v) > limit:
-                            code = STATUS_LIMIT
-                            break
+                    code = lane_state_status(Z, _X, 4, l, limit)
                     if code != STATUS_OK:
                         _finish(Z, accs, codes, done, run_of, alive, l, code, k + 1)
             if not alive[l]:  # keep a finished lane finite and cheap: park it at rest
                 for j in range(4):
                     Z[(_X + j) * L + l] = 0.0
                 Z[_OK * L + l] = 1.0
+
+
+@_lane
+def lane_state_status(Z, first, count, l, limit):
+    """:func:`._loop._check_state` for lane ``l`` of a lane table: rows first .. first + count - 1
+    (q, then q̇) finite and inside the divergence limit."""
+    for j in range(count):
+        v = Z[(first + j) * LANES + l]
+        if not math.isfinite(v):
+            return STATUS_NONFINITE
+        if abs(v) > limit:
+            return STATUS_LIMIT
+    return STATUS_OK
 
 
 @_cached

@@ -31,14 +31,14 @@ import numpy as np
 from numba import njit, prange
 
 from .._jit import _cached
-from .._kinds import (INTEGRATOR_EULER, SIGNAL_ZERO, STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK,
+from .._kinds import (INTEGRATOR_EULER, SIGNAL_ZERO, STATUS_OK,
                       STATUS_REFERENCE_NONFINITE, STATUS_SINGULAR, STATUS_TORQUE_NONFINITE)
 from ..controllers.fcfsmc import boundary_layer_torque, robust_gain, surface_terms
 from ..functions import _sig
 from ..metrics import control_update, metrics_update
 from ..plants.straight_lanes import FT, TT
 from ..signals import signal_eval
-from ._lanes import LANES, LW
+from ._lanes import LANES, LW, lane_state_status
 from .tableaus import EULER_B, EULER_B_DENOMINATOR, RK4_A, RK4_B, RK4_B_DENOMINATOR, RK4_C, RK4_STAGES
 
 #: rows of the law's lane table, per joint: s, (K1 F^p + K2 H^q) ė, τ0, τ1
@@ -287,16 +287,8 @@ def _block(kf, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_pa
             if alive[l]:
                 if Zf[fok * L + l] == 0.0:
                     _finish(A, accs, codes, done, run_of, alive, l, STATUS_SINGULAR, k + 1)
-                else:  # ._loop._check_state: q then q̇, joint by joint
-                    code = STATUS_OK
-                    for j in range(2 * n):
-                        v = X[j * L + l]
-                        if not math.isfinite(v):
-                            code = STATUS_NONFINITE
-                            break
-                        if abs(v) > limit:
-                            code = STATUS_LIMIT
-                            break
+                else:
+                    code = lane_state_status(X, 0, 2 * n, l, limit)
                     if code != STATUS_OK:
                         _finish(A, accs, codes, done, run_of, alive, l, code, k + 1)
             if not alive[l]:  # keep a finished lane finite and cheap: park it at its start, at rest
