@@ -12,7 +12,6 @@ r"""Desired trajectories q_d(t) with exact q̇_d and q̈_d.
 from __future__ import annotations
 
 import math
-
 from pathlib import Path
 
 import numpy as np
@@ -68,6 +67,10 @@ def quintic_reference(start, goal, duration: float) -> QuinticSignal:
     return QuinticSignal(tuple(start), tuple(goal), float(duration))
 
 
+#: the most grid points a table is resampled to (per channel, y, ẏ, ÿ: 24 bytes each)
+MAX_TABLE_SAMPLES = 2_000_000
+
+
 def table_reference(path, n: int | None = None, *, smoothing: float | None = None) -> TabulatedSignal:
     """A reference from a CSV file with columns t, q1..qn (a header line is optional).
 
@@ -77,11 +80,18 @@ def table_reference(path, n: int | None = None, *, smoothing: float | None = Non
     The signal is resampled on a uniform grid at the smallest sample spacing and held after the
     last sample.
     """
+    return read_table(path, n, smoothing=smoothing, what="reference", columns="t, q1..qn")
+
+
+def read_table(path, n: int | None = None, *, smoothing: float | None = None, what: str = "reference",
+               columns: str = "t, q1..qn") -> TabulatedSignal:
+    """A signal from a CSV file of ``columns`` (t, then one value per channel), smoothed and
+    resampled as :func:`table_reference` says; ``what`` names the signal in error messages."""
     from scipy.interpolate import make_smoothing_spline
 
     path = Path(path)
     if not path.is_file():
-        raise ParameterError(f"reference table not found: {path}")
+        raise ParameterError(f"{what} table not found: {path}")
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
@@ -92,25 +102,49 @@ def table_reference(path, n: int | None = None, *, smoothing: float | None = Non
     try:
         data = np.array([[float(v) for v in line.split(",")] for line in rows], dtype=float)
     except ValueError:
-        raise ParameterError(f"{path}: every row must be numbers separated by commas (t, q1..qn)") from None
+        raise ParameterError(f"{path}: every row must be numbers separated by commas ({columns})") from None
     if data.ndim != 2 or data.shape[0] < 5 or data.shape[1] < 2:
-        raise ParameterError(f"{path}: need at least 5 rows of t, q1..qn, got shape {data.shape}")
+        raise ParameterError(f"{path}: need at least 5 rows of {columns}, got shape {data.shape}")
     if n is not None and data.shape[1] != n + 1:
-        raise ParameterError(f"{path}: need {n + 1} columns (t and one per joint), got {data.shape[1]}")
+        raise ParameterError(f"{path}: need {n + 1} columns ({columns}: t and one per joint), got {data.shape[1]}")
     if not np.all(np.isfinite(data)):
         raise ParameterError(f"{path}: values must be finite")
     t, y = data[:, 0], data[:, 1:]
     if np.any(np.diff(t) <= 0):
         raise ParameterError(f"{path}: times must be strictly increasing")
     h = float(np.min(np.diff(t)))
-    grid = t[0] + h * np.arange(int(np.floor((t[-1] - t[0]) / h + 1e-9)) + 1)
+    samples = math.floor((t[-1] - t[0]) / h + 1e-9) + 1
+    if samples > MAX_TABLE_SAMPLES:
+        raise ParameterError(f"{path}: the smallest time step {h:g} s over {t[-1] - t[0]:g} s resamples to {samples:.3g} "
+                             f"points, above {MAX_TABLE_SAMPLES:,}: the table is resampled at its smallest spacing, so "
+                             "space its times more evenly")
+    if smoothing is not None and not (math.isfinite(smoothing) and smoothing >= 0.0):
+        raise ParameterError(f"smoothing must be a finite number >= 0 (the smoothing spline's λ; omit it to choose λ "
+                             f"by cross-validation), got {smoothing!r}")
+    grid = t[0] + h * np.arange(samples)
     values = np.empty((grid.size, y.shape[1], 3))
     for i in range(y.shape[1]):
         spline = make_smoothing_spline(t, y[:, i], lam=smoothing)
+        _check_spline_solve(path, t, y[:, i], spline(t), smoothing, i)
         values[:, i, 0] = spline(grid)
         values[:, i, 1] = spline(grid, 1)
         values[:, i, 2] = spline(grid, 2)
     return TabulatedSignal(float(t[0]), h, values)
+
+
+def _check_spline_solve(path, t, y, fitted, smoothing, channel) -> None:
+    """The smoothing spline minimises RSS + λ ∫ g''², and the least-squares line is a candidate of
+    zero penalty, so the spline's RSS can never exceed the line's; where it does, the banded solve
+    lost its precision (a λ far beyond the line's limit, about λ / h³ > 1e12 for the samples'
+    spacing h), and the signal would be silently wrong."""
+    if smoothing is None:
+        return
+    line = np.polyval(np.polyfit(t, y, 1), t)
+    rss_line, rss = float(np.sum((y - line) ** 2)), float(np.sum((y - fitted) ** 2))
+    if not (math.isfinite(rss) and rss <= rss_line * (1.0 + 1e-9) + 1e-12 * float(np.sum(y * y))):
+        raise ParameterError(f"{path}: smoothing = {smoothing:g} is too large for column {channel + 2}'s sampling: the "
+                             "spline solve lost its precision (its residual exceeds the least-squares line's, which "
+                             "a smoothing spline never does); a smaller λ gives the same straight line")
 
 
 def _numeric(line: str) -> bool:

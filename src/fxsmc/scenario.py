@@ -38,7 +38,8 @@ import numpy as np
 from ._kinds import PLANT_ROBOT
 from ._validation import ParameterError
 from .controllers import CONTROLLERS, Controller
-from .disturbances import PAPER_DISTURBANCE_FREQUENCIES, no_disturbance, paper_disturbance
+from .disturbances import (PAPER_DISTURBANCE_FREQUENCIES, constant_disturbance, no_disturbance, paper_disturbance,
+                           sine_disturbance, table_disturbance)
 from .plants import COBOT_NOMINAL, COBOT_TRUE, PAPER_NOMINAL, PAPER_TRUE, Plant, TwoLinkArm
 from .references import (constant_reference, experiment_reference, paper_reference, quintic_reference, sine_reference,
                          table_reference)
@@ -247,7 +248,23 @@ def _disturbance_variants() -> dict[str, Variant]:
         "none": Variant({}, lambda data, ctx: no_disturbance(ctx.n)),
         "paper": Variant({"frequency": Key(STRING, choices=tuple(PAPER_DISTURBANCE_FREQUENCIES))},
                          lambda data, ctx: paper_disturbance(data.get("frequency", "200pi"))),
+        "constant": Variant({"value": Key(NUMBERS, per_joint=True)},
+                            lambda data, ctx: constant_disturbance(data["value"]), required=("value",)),
+        "sine": Variant({k: Key(NUMBERS, per_joint=True) for k in ("offset", "amplitude", "omega", "phase")},
+                        lambda data, ctx: sine_disturbance(data["offset"], data["amplitude"], data["omega"],
+                                                           data.get("phase")),
+                        required=("offset", "amplitude", "omega")),
+        "table": Variant({"file": Key(PATH), "smoothing": Key(NUMBER)}, _table_disturbance, required=("file",)),
     }
+
+
+def _table_disturbance(data: dict, ctx: Context):
+    path = Path(data["file"])
+    try:
+        return table_disturbance(path if path.is_absolute() else ctx.base_dir / path, ctx.n,
+                                 smoothing=data.get("smoothing"))
+    except ParameterError as exc:
+        raise ScenarioError(f"[disturbance] {exc}") from None
 
 
 #: who integrates the true plant: fxsmc's compiled loop, or MuJoCo (extra `mujoco`, robots only)
