@@ -243,6 +243,12 @@ def test_trials_zero_rewrites_the_outputs_of_the_study(tuned):
     assert report["trials"] == n and report["chosen"]["rule"] == "prefer chattering"
     assert report["chosen"]["objectives"]["chattering"] == min(p["objectives"]["chattering"] for p in report["pareto"])
     assert report["chosen"]["s0_rule"] > 0
+    # the layer's stability in the scenario's loop, per point, consistent with its own numbers
+    for point in report["pareto"]:
+        layer = point["layer_stability"]
+        assert layer["applies"] and layer["stable"] == (layer["gain"] < layer["critical_gain"])
+        assert layer["gain"] == pytest.approx(point["s0_rule"] / point["params"]["s0"], rel=1e-12)
+    assert report["chosen"]["layer_stability"] in [p["layer_stability"] for p in report["pareto"]]
 
 
 def test_boundary_layer_rule_is_t_lambda_u(tmp_path):

@@ -14,6 +14,7 @@ import numpy as np
 
 from .. import plotting
 from .._io import output_set, save_figure, write_json, write_text
+from .._validation import ParameterError
 from ..report import write_report
 from ..scenario import ScenarioError, build, read_document
 from ..verify.outdir import owned, preflight
@@ -23,7 +24,7 @@ from .config import TuneConfig, TuneError, parse_tune
 from .objectives import UNKNOWN, WORST
 from .outputs import best_toml, comparison_table, pareto_figure, write_toml
 from .problem import Evaluation, Problem, law_parameters
-from .rule import boundary_layer_rule
+from .rule import boundary_layer_rule, layer_stability
 from .space import SPACES, restrict
 from .starts import sample_starts
 from .workers import TARGET, run_workers
@@ -210,7 +211,8 @@ def summarise(p: Plan, law: str, study, wall: float, digest: str, added: int | N
         ho = problem.evaluate(dict(t.params), p.held_out)
         pareto.append(dict(trial=t.number, params=dict(t.params), objectives=_pick(t.user_attrs["objectives"], names),
                            constraints=t.user_attrs["constraints"], held_out=_held(ho, names),
-                           s0_rule=_s0_rule(problem, dict(t.params))))
+                           s0_rule=_s0_rule(problem, dict(t.params)),
+                           layer_stability=_layer_stability(problem, dict(t.params))))
     chosen = held = chosen_trial = None
     if front:
         k = choose(np.array([[t.user_attrs["objectives"][n] for n in names] for t in front]), names, p.prefer)
@@ -221,6 +223,7 @@ def summarise(p: Plan, law: str, study, wall: float, digest: str, added: int | N
                       rule=f"prefer {p.prefer}" if p.prefer else KNEE)
         held = pareto[k]["held_out"]
         chosen["s0_rule"] = pareto[k]["s0_rule"]
+        chosen["layer_stability"] = pareto[k]["layer_stability"]
     best = {name: min(pareto, key=lambda q, name=name: q["objectives"][name]) for name in names} if pareto else {}
     fig = pareto_figure(trials, front, chosen_trial, own, names)
     return {
@@ -247,6 +250,23 @@ def _s0_rule(problem: Problem, params: dict) -> float | None:
     run = problem.settings()
     period = run["control_period"] or run["dt"]
     return boundary_layer_rule(problem.controller(params), problem.plant, problem.reference, period, run["t_final"])
+
+
+def _layer_stability(problem: Problem, params: dict) -> dict | None:
+    """:func:`fxsmc.tune.rule.layer_stability` of these gains in the scenario's loop (its actuator
+    and sensor): whether the boundary layer holds on that hardware, or why the rule does not
+    apply (``reason``). None for a law without u of eq. (34)."""
+    if problem.law not in ("fcfsmc", "fixed-tsmc"):
+        return None
+    run = problem.settings()
+    period = run["control_period"] or run["dt"]
+    try:
+        r = layer_stability(problem.controller(params), problem.plant, problem.reference, period, run["t_final"],
+                            problem.actuator, problem.sensor)
+    except ParameterError as exc:  # s0 = 0 or a filtered velocity: outside the rule, said so
+        return dict(applies=False, reason=str(exc))
+    return dict(applies=True, gain=r.gain, critical_gain=r.critical_gain, stable=r.stable,
+                delay_margin=r.delay_margin, surface_slope=r.surface_slope, velocity=r.velocity)
 
 
 def _pick(objectives: dict, names) -> dict:
