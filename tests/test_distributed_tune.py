@@ -5,7 +5,6 @@ middle of a trial; resume without repeated trials; one tune per --out."""
 
 from __future__ import annotations
 
-import contextlib
 import datetime
 import getpass
 import glob
@@ -25,6 +24,7 @@ import pytest
 from fxsmc._io import OutputError
 from fxsmc.tune import TuneError, tune
 from fxsmc.tune.workers import join
+from _fs import immutable
 from test_tune import scenario, write  # the shortened Section 5 stand-in
 
 optuna = pytest.importorskip("optuna")
@@ -239,16 +239,6 @@ def test_join_refuses_a_missing_study_and_another_scenario(tmp_path):
         join(path, STUDY, str(tmp_path / "study.txt"), trials=1)
     res = run(path, "--join", STUDY)
     assert res.returncode == 2 and "needs --storage" in res.said
-
-
-@contextlib.contextmanager
-def immutable(path: Path):
-    if subprocess.run(["chattr", "+i", str(path)], capture_output=True).returncode != 0:
-        pytest.skip("chattr +i is not available here")
-    try:
-        yield
-    finally:
-        subprocess.run(["chattr", "-i", str(path)], check=True)
 
 
 def test_read_only_parent_names_out_before_any_trial(tmp_path):

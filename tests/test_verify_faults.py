@@ -4,7 +4,6 @@ parent, an immutable set, a search box of one point. Every refusal comes before 
 
 from __future__ import annotations
 
-import contextlib
 import signal
 import subprocess
 import sys
@@ -20,6 +19,7 @@ from fxsmc._io import OutputError
 from fxsmc.cli import app
 from fxsmc.verify import VerifyError, verify
 from fxsmc.verify.sweep import journal_path
+from _fs import immutable
 from test_verify import SCENARIO
 
 FAST = SCENARIO  # the small sweep of test_verify.py
@@ -117,17 +117,6 @@ def test_someone_elses_folder_and_chunk_zero_are_refused_before_the_sweep(write,
     res = CliRunner().invoke(app, ["verify", str(write()), "--out", str(tmp_path / "new"), "--chunk", "0"])
     assert res.exit_code == 2 and "--chunk must be >= 1" in res.output, res.output
     assert not (tmp_path / "new").exists()
-
-
-@contextlib.contextmanager
-def immutable(path: Path):
-    """chattr +i (root cannot write there either); skipped where the file system refuses it."""
-    if subprocess.run(["chattr", "+i", str(path)], capture_output=True).returncode != 0:
-        pytest.skip("chattr +i is not available here")
-    try:
-        yield
-    finally:
-        subprocess.run(["chattr", "-i", str(path)], check=True)
 
 
 def test_read_only_parent_and_immutable_set_name_out_before_the_sweep(write, tmp_path):
