@@ -208,7 +208,9 @@ def test_the_tuner_reads_the_laws_ranges():
     from fxsmc.controllers import CONTROLLERS
     from fxsmc.tune.space import SPACES
 
-    for law, gains in SPACES.items():
-        for name, (domain, dim) in gains.items():
-            assert domain is CONTROLLERS[law].ranges[name]
-            assert domain.contains(dim.low) and domain.contains(dim.high), (law, name)
+    for law, cls in CONTROLLERS.items():  # a law's search ranges are its own, inside what it validates
+        assert (law in SPACES) == bool(cls.search), law
+        for name, dim in cls.search.items():
+            domain, used = SPACES[law][name]
+            assert domain is cls.ranges[name] and used == dim, (law, name)
+            assert dim.low < dim.high and domain.contains(dim.low) and domain.contains(dim.high), (law, name)

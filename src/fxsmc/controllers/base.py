@@ -87,6 +87,16 @@ class Range(NamedTuple):
         return above and below
 
 
+class SearchRange(NamedTuple):
+    """The default search range of a tuned gain, [low, high] (a log scale if ``log``): declared in
+    the law's ``search``, next to its ``ranges``, read by ``fxsmc tune``; each lies inside the
+    admissible range (``tests/test_controllers.py``)."""
+
+    low: float
+    high: float
+    log: bool = False
+
+
 def positive(where: str) -> Range:
     return Range(0.0, INF, True, True, where)
 
@@ -115,6 +125,8 @@ class Controller(ABC):
     state_size: ClassVar[int] = 0
     #: the admissible ranges of the law's scalar parameters and gains, as it validates them
     ranges: ClassVar[dict[str, Range]] = {}
+    #: the gains ``fxsmc tune`` searches by default, and over which ranges (empty: not tunable)
+    search: ClassVar[dict[str, SearchRange]] = {}
     model: Plant
 
     @property

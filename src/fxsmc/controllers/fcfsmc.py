@@ -25,7 +25,7 @@ from ..paper import S0, TABLE1
 from ..plants import Plant
 from ..plugins import IN, OUT, SPLIT_A, SPLIT_B, SPLIT_YA, SPLIT_YB
 from ._common import apply_m0_reading, matvec_add, norm, norm_sum
-from .base import Controller, Range, above_one, check_bounds, check_M0, default_model, positive
+from .base import Controller, Range, SearchRange, above_one, check_bounds, check_M0, default_model, positive
 
 FCFSM_SURFACE, FIXED_TSM_SURFACE = 1.0, 2.0
 
@@ -222,6 +222,11 @@ class FixedTimeSMC(Controller):
     ranges = {"p": Range(0.0, 1.0, True, True, "eq. 15"), "q": above_one("eq. 19"), "r": above_one("eq. 32"),
               "k": positive("eq. 34"), "K0": positive("eq. 32"), "K1": positive("eq. 25"), "K2": positive("eq. 25"),
               "s0": Range(0.0, float("inf"), False, True, "eq. 67")}
+    #: inside ``ranges``: positive gains on a log scale over two and a half decades around Table 1's
+    #: values; s0 from 1e-3 to 2 (a sampled loop needs s0 of the order of T·λ_max(M^-1)·u, docs/tuning.md)
+    search = {"p": SearchRange(0.1, 0.95), "q": SearchRange(1.05, 3.0), "r": SearchRange(1.05, 3.0),
+              "k": SearchRange(0.05, 10.0, True), "K0": SearchRange(0.1, 30.0, True), "K1": SearchRange(0.1, 30.0, True),
+              "K2": SearchRange(0.1, 30.0, True), "s0": SearchRange(1e-3, 2.0, True)}
 
     def _validate(self, eq_p: str) -> None:
         check_open_interval("p", self.p, 0.0, 1.0, eq_p)
@@ -281,6 +286,7 @@ class FCFSMC(FixedTimeSMC):
 
     name = "fcfsmc"
     ranges = {**FixedTimeSMC.ranges, "delta": Range(0.0, 1.0, True, False, "eq. 15")}
+    search = {**FixedTimeSMC.search, "delta": SearchRange(0.01, 1.0, True)}
 
     def __post_init__(self):
         self._validate("eq. 15")

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from .._validation import check_half_open
 from ..paper import TABLE1
-from .base import Range
+from .base import Range, SearchRange
 from .fcfsmc import FIXED_TSM_SURFACE, FixedTimeSMC
 
 
@@ -33,6 +33,7 @@ class FixedTSMC(FixedTimeSMC):
 
     name = "fixed-tsmc"
     ranges = {**FixedTimeSMC.ranges, "delta1": Range(0.0, 1.0, True, False, "eq. 26")}
+    search = {**FixedTimeSMC.search, "delta1": SearchRange(0.01, 1.0, True)}
 
     def __post_init__(self):
         self._validate("eq. 26")

@@ -25,7 +25,7 @@ from ..paper import NFTSMC_SECTION4, TABLE1
 from ..plants import Plant
 from ..plugins import IN, LAW_SCRATCH_VECTORS, OUT
 from ._common import apply_m0_reading, matvec_add, norm
-from .base import Controller, Range, above_one, check_M0, default_model, positive
+from .base import Controller, Range, SearchRange, above_one, check_M0, default_model, positive
 
 PARAMETERS = Layout("b0", "b1", "b2", "M1", "M2", "s0", "M0_scalar")
 GAINS = Rows("Gamma1", "Gamma2")
@@ -186,6 +186,8 @@ class NFTSMC(Controller):
     #: what __post_init__ checks
     ranges = {"Gamma1": above_one("eq. 72; also Gamma1 > Gamma2"), "Gamma2": Range(1.0, 2.0, True, True, "eq. 72"),
               "M1": positive("eq. 72"), "M2": positive("eq. 72"), "s0": Range(0.0, float("inf"), False, True, "eq. 72")}
+    search = {"Gamma1": SearchRange(1.1, 4.0), "Gamma2": SearchRange(1.05, 1.95), "M1": SearchRange(0.1, 30.0, True),
+              "M2": SearchRange(0.1, 30.0, True), "s0": SearchRange(1e-3, 2.0, True)}
 
     def __post_init__(self):
         g1 = self._gain("Gamma1", "eq. 72")

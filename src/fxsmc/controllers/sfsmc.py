@@ -26,7 +26,7 @@ from ..paper import S0, SFSMC_SECTION4, TABLE1
 from ..plants import Plant
 from ..plugins import IN, OUT
 from ._common import apply_m0_reading, matvec_add, norm
-from .base import Controller, Range, above_one, check_bounds, check_M0, default_model, positive
+from .base import Controller, Range, SearchRange, above_one, check_bounds, check_M0, default_model, positive
 
 SWITCH_SIGN, SWITCH_BOUNDARY_LAYER = 0.0, 1.0
 SLOPE_PRINTED, SLOPE_EXACT = 0.0, 1.0
@@ -171,6 +171,9 @@ class SFSMC(Controller):
               "v1": above_one("eq. 71"), "v2": Range(0.0, 1.0, True, True, "eq. 71"),
               **{name: positive("eq. 71") for name in ("K1", "K2", "K3", "K4")},
               "s0": Range(0.0, float("inf"), False, True, "Remark 12")}
+    search = {"delta2": SearchRange(0.01, 0.35), "beta": SearchRange(1.05, 3.0), "v1": SearchRange(1.05, 3.0),
+              "v2": SearchRange(0.1, 0.95), **{name: SearchRange(0.1, 30.0, True) for name in ("K1", "K2", "K3", "K4")},
+              "s0": SearchRange(1e-3, 2.0, True)}
 
     def __post_init__(self):
         check_open_interval("delta2", self.delta2, 0.0, math.exp(-1.0), "eq. 28")

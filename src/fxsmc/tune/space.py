@@ -6,8 +6,9 @@ uncertainty and M^-1, so tuning them would buy speed or smoothness by breaking t
 assumptions the law rests on. They are refused.
 
 The admissible ranges are the laws' own (``Controller.ranges``, what each law validates, with its
-equation); the default search ranges below lie inside them: exponents 0 < p < 1 (eq. 15), q > 1 (eq. 19), r > 1 (eq. 32); positive gains
-K0, K1, K2, k (eqs. 25, 32, 34) on a log scale over two and a half decades around Table 1's
+equation), and so are the default search ranges (``Controller.search``, declared in the law's
+module next to them, so a new law is tunable with no edit here); they lie inside them: exponents
+0 < p < 1 (eq. 15), q > 1 (eq. 19), r > 1 (eq. 32); positive gains K0, K1, K2, k (eqs. 25, 32, 34) on a log scale over two and a half decades around Table 1's
 values; the boundary layer s0 of eq. (67) from 1e-3 to 2 on a log scale (Table 1's 5e-3 is near the
 bottom; a sampled loop needs s0 of the order of T·λ_max(M^-1)·u, docs/tuning.md).
 """
@@ -15,36 +16,19 @@ bottom; a sampled loop needs s0 of the order of T·λ_max(M^-1)·u, docs/tuning.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 from ..controllers import CONTROLLERS
-from ..controllers.base import Range
+from ..controllers.base import Range, SearchRange
 
-
-class Dim(NamedTuple):
-    """One tuned gain: a float in [low, high], sampled on a log scale if ``log``."""
-
-    low: float
-    high: float
-    log: bool = False
-
+#: one tuned gain: a float in [low, high], sampled on a log scale if ``log`` (declared by each law)
+Dim = SearchRange
 
 #: the paper's admissible range of a gain: the law's own declaration (``Controller.ranges``)
 Domain = Range
 
-_FIXED_TIME = {
-    "p": Dim(0.1, 0.95), "q": Dim(1.05, 3.0), "r": Dim(1.05, 3.0), "k": Dim(0.05, 10.0, True),
-    "K0": Dim(0.1, 30.0, True), "K1": Dim(0.1, 30.0, True), "K2": Dim(0.1, 30.0, True), "s0": Dim(1e-3, 2.0, True),
-}
-#: per law: gain -> the default search range (each inside the law's admissible range)
-SEARCH: dict[str, dict[str, Dim]] = {
-    "fcfsmc": {**_FIXED_TIME, "delta": Dim(0.01, 1.0, True)},
-    "fixed-tsmc": {**_FIXED_TIME, "delta1": Dim(0.01, 1.0, True)},
-    "sfsmc": {"delta2": Dim(0.01, 0.35), "beta": Dim(1.05, 3.0), "v1": Dim(1.05, 3.0), "v2": Dim(0.1, 0.95),
-              **{name: Dim(0.1, 30.0, True) for name in ("K1", "K2", "K3", "K4")}, "s0": Dim(1e-3, 2.0, True)},
-    "nftsmc": {"Gamma1": Dim(1.1, 4.0), "Gamma2": Dim(1.05, 1.95), "M1": Dim(0.1, 30.0, True),
-               "M2": Dim(0.1, 30.0, True), "s0": Dim(1e-3, 2.0, True)},
-}
+#: per law: gain -> the default search range, the law's own ``search`` (each inside its ``ranges``);
+#: a law without one is not tunable
+SEARCH: dict[str, dict[str, Dim]] = {name: dict(cls.search) for name, cls in CONTROLLERS.items() if cls.search}
 #: per law: gain -> (the paper's admissible range, from the law, and the default search range)
 SPACES: dict[str, dict[str, tuple[Domain, Dim]]] = {
     law: {name: (CONTROLLERS[law].ranges[name], dim) for name, dim in dims.items()} for law, dims in SEARCH.items()
