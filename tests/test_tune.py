@@ -282,3 +282,17 @@ def test_a_run_that_enters_the_band_at_the_end_has_not_settled():
     assert aggregate(batch(8.9), by)["settling_time"] == 8.9
     assert constraints(batch(10.0), np.array([5.0, 5.0]), by)["unsettled"] == 1.0
     assert aggregate(batch(10.0), by)["settling_time"] == 1e12
+
+
+def test_pareto_figure_of_a_study_with_nothing_to_plot_says_so(recwarn):
+    from types import SimpleNamespace
+
+    from fxsmc.tune.objectives import UNKNOWN
+    from fxsmc.tune.outputs import pareto_figure
+
+    names = ("settling_time", "chattering")
+    lost = [SimpleNamespace(number=k, user_attrs={"objectives": dict.fromkeys(names, UNKNOWN), "feasible": False})
+            for k in range(3)]
+    fig = pareto_figure(lost, [], None, None, names)
+    assert [t.get_text() for t in fig.axes[0].texts] == ["no trial has finite objectives (see tune.json)"]
+    assert fig.axes[0].get_legend() is None and not [w for w in recwarn if "legend" in str(w.message)]

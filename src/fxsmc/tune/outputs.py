@@ -77,7 +77,11 @@ def pareto_figure(trials, front, chosen, own, names):
     if len(names) > 2:
         ax.set_title(f"first two of {len(names)} objectives", fontsize=9)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
+    else:  # every trial diverged or failed: say so on the figure, not as a Matplotlib warning
+        ax.text(0.5, 0.5, "no trial has finite objectives (see tune.json)", ha="center", va="center",
+                transform=ax.transAxes)
     fig.tight_layout()
     return fig
 
