@@ -111,6 +111,10 @@ def test_rank_deficient_log_is_refused_naming_parameters_or_regularised(arm, pla
     assert "fv3" in str(err.value) and "rank_deficient" in str(err.value)
     ident = identify_samples(arm.model, s, IdentifyOptions(rank_deficient="regularize"), **_limits(arm))
     assert ident.unexcited and ident.physically_consistent
+    # the pseudo-inverse's covariance is 0 along what the log never saw (fv3, fc3: measured 4e-25 and 0),
+    # which is no measurement: those parameters are marked free, the others are not
+    labels = ident.base.labels()
+    assert sorted(np.array(labels)[ident.beta_undetermined]) == sorted(ident.unexcited) == ["fc3", "fv3"]
     for j in range(3):
         assert is_consistent(ident.theta[10 * j : 10 * j + 10])
     # what the log does see is still fitted

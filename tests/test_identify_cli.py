@@ -214,3 +214,30 @@ dt = 1e-3
         qr = rng.uniform(-1.5, 1.5, 3)
         E = np.eye(3) - sc.controller.model.mass_matrix(qr) @ np.linalg.inv(sc.plant.mass_matrix(qr))
         assert np.linalg.norm(E, 2) <= b.gamma
+
+
+def test_a_log_that_leaves_parameters_free_gives_null_deviations_and_no_data_bounds(case, tmp_path):
+    root, urdf, t, _, _, _ = case
+    plant = true_arm(urdf, mass_scale=1.0)
+    q, dq, ddq = trajectory(t, 3, seed=2, still=(2,))  # joint 3 never moves: its friction is unseen
+    log = write_log(tmp_path / "log.csv", t, q, dq, torques(plant, q, dq, ddq))
+    (tmp_path / "id.toml").write_text('[identify]\nrank_deficient = "regularize"\n')
+    res = run(log, "--urdf", urdf, "--out", tmp_path / "id", "--config", tmp_path / "id.toml")
+    assert res.exit_code == 0, res.output
+    base = json.loads((tmp_path / "id" / "identify.json").read_text())["base_parameters"]
+    free = {name for name, s in zip(base["names"], base["std"]) if s is None}
+    assert free == set(base["unexcited"]) == {"fv3", "fc3"}  # the pseudo-inverse said 4e-25 and 0
+    k = base["names"].index("fv3")
+    assert all(v is None for v in base["covariance"][k]) and all(row[k] is None for row in base["covariance"])
+    (tmp_path / "s.toml").write_text(f"""[plant]
+model = "robot"
+urdf = "{urdf}"
+nominal = {{ urdf = "id/identified.urdf", identify = "id/identify.json" }}
+[reference]
+type = "sine"
+offset = [0.0, 0.3, 0.2]
+amplitude = [0.3, 0.3, 0.3]
+omega = [1.0, 1.0, 1.0]
+""")
+    res = CliRunner().invoke(app, ["bounds", str(tmp_path / "s.toml")])
+    assert res.exit_code == 2 and "unexcited" in res.output and "fv3" in res.output, res.output

@@ -53,6 +53,13 @@ def data_bounds(plant, nominal, summary: dict, reference, *, t0: float = 0.0, t_
 
     n = nominal.n
     base = summary["base_parameters"]
+    free = [name for name, s in zip(base["names"], base.get("std", [])) if s is None] or list(base.get("unexcited", []))
+    if free:  # the data bound nothing about them: a bound would pretend they are known
+        raise ParameterError(f"[plant.nominal] identify: the log left {len(free)} base parameters unexcited "
+                             f"({', '.join(free[:8])}{' ...' if len(free) > 8 else ''}; identified with "
+                             "rank_deficient = \"regularize\"), so the data bound nothing about them and the bounds of "
+                             "eqs. (36-43) cannot come from it: log a motion that excites them (fxsmc excite), or take "
+                             "the bounds from a model (fxsmc bounds without an identified nominal)")
     beta, cov = np.asarray(base["values"], float), np.asarray(base["covariance"], float)
     options = IdentifyOptions(payload="payload" in summary, friction_smoothing=summary.get("friction_smoothing", 1e-2),
                               seed=int(base.get("structure_seed", 0)))

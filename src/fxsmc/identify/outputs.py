@@ -54,6 +54,11 @@ def property_std(result: IdentifyResult) -> list[np.ndarray | None]:
     return out
 
 
+def _known(values, free) -> list:
+    """``values`` as floats, null where the log leaves the parameter free (its variance unbounded)."""
+    return [None if f else float(v) for v, f in zip(values, free)]
+
+
 def summary(result: IdentifyResult) -> dict:
     """The content of ``identify.json`` (docs/identify.md lists the keys)."""
     ident = result.identification
@@ -74,13 +79,16 @@ def summary(result: IdentifyResult) -> dict:
         entry["com_std"] = None if std is None else std[1:4].tolist()
         entry["inertia_std"] = None if std is None else _sym(std[4:]).tolist()
         bodies.append(entry)
+    nb = ident.beta.size
+    free = np.zeros(nb, bool) if ident.beta_undetermined is None else ident.beta_undetermined
     friction = [dict(joint=names[j], viscous=float(ident.phi[3 * j]), coulomb=float(ident.phi[3 * j + 1]),
                      offset=float(ident.phi[3 * j + 2])) for j in range(n)]
     out = dict(
         samples=result.samples, train=len(result.train), test=len(result.test),
         base_parameters=dict(
-            names=ident.base.labels(), values=ident.beta.tolist(), std=np.sqrt(np.diag(ident.beta_cov)).tolist(),
-            groups=ident.base.groups(), covariance=ident.beta_cov.tolist(),
+            names=ident.base.labels(), values=ident.beta.tolist(), std=_known(np.sqrt(np.diag(ident.beta_cov)), free),
+            groups=ident.base.groups(),
+            covariance=[[None] * len(row) if free[i] else _known(row, free) for i, row in enumerate(ident.beta_cov)],
             unexcited=list(ident.unexcited),
             # the random states that chose which parameters are independent (the labels depend on
             # them, the span does not): fxsmc bounds rebuilds the same structure from it

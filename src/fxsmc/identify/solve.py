@@ -58,6 +58,10 @@ class Identification:
     options: IdentifyOptions
     armature: np.ndarray
     stats: dict = field(default_factory=dict)
+    #: per base parameter: True where the log leaves it free (a direction of β with no data, whose
+    #: variance is unbounded; ``rank_deficient = "regularize"`` only), so that β̂ there is the
+    #: pseudo-inverse's arbitrary 0 and cov β̂ says nothing about it
+    beta_undetermined: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -127,7 +131,7 @@ def _identify_samples(model, train, options, lower, upper, velocity, max_evaluat
                               "to keep their URDF values")
 
     # 3. weighted least squares on the base parameters
-    beta, beta_cov, sigma, s2, A = weighted_least_squares(W, tau, n)
+    beta, beta_cov, sigma, s2, A, undetermined = weighted_least_squares(W, tau, n)
     w, V = np.linalg.eigh(A)
     R = np.sqrt(np.maximum(w, 0))[:, None] * V.T  # R^T R = A
 
@@ -195,7 +199,7 @@ def _identify_samples(model, train, options, lower, upper, velocity, max_evaluat
     return Identification(theta=theta, phi=phi, theta_urdf=theta0, base=structure, beta=beta, beta_cov=beta_cov, x=x,
                           information=structure.K.T @ (A / max(s2, 1e-300)) @ structure.K,
                           condition_number=cond, payload=payload, unexcited=tuple(unexcited), options=options,
-                          armature=armature, stats=stats)
+                          armature=armature, stats=stats, beta_undetermined=undetermined)
 
 
 def parameter_structure(model, options: IdentifyOptions, lower=None, upper=None, velocity=None):
@@ -218,8 +222,11 @@ def parameter_structure(model, options: IdentifyOptions, lower=None, upper=None,
 
 
 def weighted_least_squares(W: np.ndarray, tau: np.ndarray, n: int):
-    """β̂, cov β̂, σ per joint, s² and WᵀG²W for the stacked W β = τ (rows sample-major, n joints):
-    ordinary least squares for each joint's residual deviation σ_i, then rows weighted by 1/σ_i.
+    """β̂, cov β̂, σ per joint, s², WᵀG²W and the undetermined parameters for the stacked W β = τ
+    (rows sample-major, n joints): ordinary least squares for each joint's residual deviation σ_i,
+    then rows weighted by 1/σ_i. A rank-deficient W is solved by the pseudo-inverse; a parameter
+    with a component in its null space is undetermined (its variance is unbounded: the
+    pseudo-inverse's 0 there is not a measurement).
 
     Both fits solve the normal equations of the column-scaled regressor from per-joint Gram
     matrices (one pass over the big matrix; the scaled condition number stays small, so squaring
@@ -255,7 +262,8 @@ def weighted_least_squares(W: np.ndarray, tau: np.ndarray, n: int):
     s2 = float(np.sum(e**2) / dof)
     beta = y / scale
     cov = ((V[:, keep] / w[keep]) @ V[:, keep].T) * s2 / np.outer(scale, scale)
-    return beta, cov, sigma, s2, A * np.outer(scale, scale)  # W = W_s diag(scale)
+    undetermined = np.linalg.norm(V[:, ~keep], axis=1) > 1e-8  # unit eigenvectors: a component, not rounding
+    return beta, cov, sigma, s2, A * np.outer(scale, scale), undetermined  # W = W_s diag(scale)
 
 
 def _unexcited(gram: np.ndarray, tol, labels) -> list[str]:
