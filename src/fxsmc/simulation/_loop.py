@@ -1,6 +1,11 @@
 r"""The compiled closed loop: reference → sensor → law → saturation → actuator → plant + disturbance,
 advanced by an explicit Runge-Kutta method given as data (:mod:`.tableaus`).
 
+The loop's blocks are declared once, in :mod:`.blocks`: the control instant run here (and by the
+MuJoCo driver, :func:`control_instant_call`) is generated from that declaration, and the stage
+right-hand side the generated steps call is its :data:`.blocks.STAGE`. This module holds what is
+the loop's own: the sample clock, the hold, the metrics, the records and the integrators.
+
 Everything about a run that is not a type is runtime data (the NamedTuples of
 :mod:`._system`: kind codes, packed parameters, the law as a function pointer), so the loop
 compiles once (and is cached on disk across processes); a sweep over gains, models, laws or
@@ -28,20 +33,18 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from .._jit import inline_kernel, kernel
-from .._kinds import (INTEGRATOR_EULER, SIGNAL_ZERO, STATUS_LAW_FAILED, STATUS_LIMIT, STATUS_MAX_STEPS,
-                      STATUS_NONFINITE, STATUS_OK, STATUS_REFERENCE_NONFINITE, STATUS_SINGULAR,
-                      STATUS_TORQUE_NONFINITE, VELOCITY_TRUE)
+from .._kinds import INTEGRATOR_EULER, STATUS_LIMIT, STATUS_MAX_STEPS, STATUS_NONFINITE, STATUS_OK, STATUS_SINGULAR
 from ..metrics import control_update, metrics_update
-from ..plants._dispatch import plant_forward, plant_terms
-from ..plugins import IN, OUT, SPLIT_A, SPLIT_B, SPLIT_YA, SPLIT_YB
-from ..signals import signal_eval
-from ._noise import CHANNEL_DQ, CHANNEL_Q, CHANNEL_TAU, draw
+from ..plugins import IN, OUT
+from ._block_actuator import delay_and_noise
+from ._block_sensor import read
+from ._block_stage import stage_slopes
 from ._stages import explicit_step
 from ._system import HELD, RECORD, STATE
+from .blocks import STAGE_SLOPES, STAGE_SLOPES_TORQUE_LOOP, control_instant
 from .tableaus import (DOPRI5_A, DOPRI5_C, DOPRI5_D, DOPRI5_E, EULER_B, EULER_B_DENOMINATOR, RK4_A, RK4_B,
                        RK4_B_DENOMINATOR, RK4_C)
 
@@ -50,119 +53,24 @@ RC = RECORD.index
 ST = STATE.index
 
 
-@inline_kernel
-def _accel(sys_, t, q, dq, tau, ddq, ws):
-    """q̈ = M(q)^-1 (τ + τ_d(t) - C q̇ - G) of the true plant; False if M is not positive definite."""
-    v = ws.v
-    f = v[2]
-    n = q.shape[0]
-    if sys_.disturbance.kind != SIGNAL_ZERO:
-        signal_eval(sys_.disturbance.kind, sys_.disturbance.par, t, v[3], v[4], v[5])
-        for i in range(n):
-            f[i] = tau[i] + v[3, i]
-    else:
-        for i in range(n):
-            f[i] = tau[i]
-    return plant_forward(sys_.plant, q, dq, f, ddq, ws.M, v[0], v[1], ws.L, ws.plant_work)
+# the blocks of the loop (.blocks): the control instant generated from its declaration, in its
+# sampled form (run_fixed) and its continuous one (run_dopri5); the stage right-hand sides. The
+# sensor and actuator kernels under the names the tests address them by.
+_measure = read
+_actuate = delay_and_noise
+_instant = control_instant()
+_instant_continuous = control_instant(continuous=True)
+_slopes_ideal = STAGE_SLOPES
+_slopes_torque_loop = STAGE_SLOPES_TORQUE_LOOP
+_stage_slopes = stage_slopes
 
 
 @kernel
-def _split_law(sys_, t, ws):
-    """The law in two parts around the model's terms (plugins.LawFunctions): a robot's
-    M0 q̈_d + C0 q̇ + G0 and M0 v of eqs. (31)-(32) by two RNEA passes, M0 not formed. Out of
-    line: one copy for the loop's three control sites."""
-    law, model, x, W = sys_.law, sys_.model, ws.x_law, ws.W
-    if law.begin(law.par, law.gains, law.state, t, x, ws.M0, ws.y_law, W) != STATUS_OK:
-        return STATUS_LAW_FAILED
-    model.model_terms(model.par, x[IN.q], x[IN.dq], W[SPLIT_A], W[SPLIT_B], W[SPLIT_YA], W[SPLIT_YB], ws.model_work)
-    return law.finish(law.par, law.gains, law.state, t, x, ws.M0, ws.y_law, W)
-
-
-@inline_kernel
-def _control(sys_, t, ws):
-    """Evaluate the law at time t on the measured state in ws.x_law (rows q, q̇); write the
-    command (ws.y_law) and the saturated, held torque (ws.held). Returns a status code."""
-    x = ws.x_law
-    n = x.shape[1]
-    ref = sys_.reference
-    signal_eval(ref.kind, ref.par, t, x[IN.q_d], x[IN.dq_d], x[IN.ddq_d])
-    for i in range(n):
-        if not (math.isfinite(x[IN.q_d, i]) and math.isfinite(x[IN.dq_d, i]) and math.isfinite(x[IN.ddq_d, i])):
-            return STATUS_REFERENCE_NONFINITE
-    law = sys_.law
-    if law.split and sys_.model.has_model_terms:
-        if _split_law(sys_, t, ws) != STATUS_OK:
-            return STATUS_LAW_FAILED
-    else:
-        plant_terms(sys_.model, x[IN.q], x[IN.dq], ws.M0, x[IN.cq0], x[IN.g0], ws.model_work)
-        if law.fn(law.par, law.gains, law.state, t, x, ws.M0, ws.y_law, ws.W) != STATUS_OK:
-            return STATUS_LAW_FAILED
-    tau_max = sys_.tau_max
-    for i in range(n):
-        c = ws.y_law[OUT.tau, i]
-        if not math.isfinite(c):
-            return STATUS_TORQUE_NONFINITE
-        ws.held[HD.tau, i] = min(max(c, -tau_max[i]), tau_max[i])
-    return STATUS_OK
-
-
-@kernel
-def _noise_draw(key, j, channel, i, n):
-    """:func:`._noise.draw` as a call, not inlined: inlined, the draws' code (not run when the noise
-    is off) sat in the loop's hot path and slowed it."""
-    return draw(key, j, channel, i, n)
-
-
-@inline_kernel
-def _measure(cfg, key, k, j, q, dq, ws):
-    """Encoder (position noise, then quantisation) and velocity (measured with its noise, or by
-    differencing the measured positions), into the rows q, q̇ of the law's input; k is the
-    sample, j the control instant, ``key`` the run's noise stream."""
-    n = q.shape[0]
-    qm, dqm, held = ws.x_law[IN.q], ws.x_law[IN.dq], ws.held
-    quantum = cfg.quantum
-    sigma_q, sigma_dq = cfg.noise_q, cfg.noise_dq
-    for i in range(n):
-        qi = q[i] + sigma_q * _noise_draw(key, j, CHANNEL_Q, i, n) if sigma_q > 0.0 else q[i]
-        qm[i] = quantum * math.floor(qi / quantum + 0.5) if quantum > 0.0 else qi
-    if cfg.velocity == VELOCITY_TRUE:
-        for i in range(n):
-            dqm[i] = dq[i] + sigma_dq * _noise_draw(key, j, CHANNEL_DQ, i, n) if sigma_dq > 0.0 else dq[i]
-        return
-    period = cfg.dt * cfg.ctrl_every
-    alpha = cfg.velocity_alpha
-    for i in range(n):
-        if k == 0:  # no earlier reading: start the difference quotient at the true velocity
-            held[HD.dq_filtered, i] = dq[i]
-        else:
-            raw = (qm[i] - held[HD.q_prev, i]) / period
-            held[HD.dq_filtered, i] = alpha * held[HD.dq_filtered, i] + (1.0 - alpha) * raw
-        held[HD.q_prev, i] = qm[i]
-        dqm[i] = held[HD.dq_filtered, i]
-
-
-@inline_kernel
-def _actuate(cfg, key, j, ws):
-    """The actuator's input at control instant j: the saturated command of instant j - delay
-    (zero before the first arrives) plus the torque noise, into held[tau_in]."""
-    n = ws.held.shape[1]
-    held = ws.held
-    d = cfg.delay
-    sigma = cfg.torque_noise
-    if d == 0:
-        for i in range(n):
-            held[HD.tau_in, i] = held[HD.tau, i]
-    else:
-        line = ws.delay_line
-        slot = j % (d + 1)
-        for i in range(n):
-            line[slot, i] = held[HD.tau, i]
-        arrived = (j - d) % (d + 1)
-        for i in range(n):
-            held[HD.tau_in, i] = line[arrived, i] if j >= d else 0.0
-    if sigma > 0.0:
-        for i in range(n):
-            held[HD.tau_in, i] += sigma * _noise_draw(key, j, CHANNEL_TAU, i, n)
+def control_instant_call(sys_, cfg, k, j, t, q, dq, ws):
+    """One control instant (:data:`.blocks.CONTROL_INSTANT`) at sample k, instant j, time t on the
+    true state (q, q̇), as a call: the MuJoCo driver's, once per control period. Returns a status;
+    the held torques are in ws.held, the law's input and output in ws.x_law, ws.y_law."""
+    return _instant(sys_, cfg, k, j, t, q, dq, ws)
 
 
 @kernel
@@ -192,36 +100,6 @@ def _check_state(x, limit):
             if abs(v) > limit:
                 return STATUS_LIMIT
     return STATUS_OK
-
-
-@inline_kernel
-def _slopes_ideal(sys_, t, xs, tau_in, lag, k_out, ws):
-    """Slopes q̇, q̈ of the state xs (rows q, q̇) under the held actuator input (no torque loop).
-    False if M(q) is singular."""
-    n = xs.shape[1]
-    for i in range(n):
-        k_out[ST.q, i] = xs[ST.dq, i]
-    return _accel(sys_, t, xs[ST.q], xs[ST.dq], tau_in, k_out[ST.dq], ws)
-
-
-@inline_kernel
-def _slopes_torque_loop(sys_, t, xs, tau_in, lag, k_out, ws):
-    """Slopes q̇, q̈, 2πf (τ_in − τ_a) of the state xs (rows q, q̇, τ_a) with a torque loop, its
-    input held like the command. False if M(q) is singular."""
-    n = xs.shape[1]
-    for i in range(n):
-        k_out[ST.q, i] = xs[ST.dq, i]
-        k_out[ST.tau_a, i] = lag * (tau_in[i] - xs[ST.tau_a, i])
-    return _accel(sys_, t, xs[ST.q], xs[ST.dq], xs[ST.tau_a], k_out[ST.dq], ws)
-
-
-@inline_kernel
-def _stage_slopes(sys_, t, xs, tau_in, lag, k_out, ws):
-    """Slopes of the state xs (rows q, q̇[, τ_a]): :func:`_slopes_torque_loop` when xs has the
-    torque loop's row, else :func:`_slopes_ideal`."""
-    if xs.shape[0] > ST.tau_a:
-        return _slopes_torque_loop(sys_, t, xs, tau_in, lag, k_out, ws)
-    return _slopes_ideal(sys_, t, xs, tau_in, lag, k_out, ws)
 
 
 def _semi_implicit_euler(slopes, rows, inline):
@@ -288,11 +166,9 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
         t = t0 + k * dt
         if to_control == 0:
             to_control = ctrl_every
-            _measure(cfg, sys_.noise_key, k, instant, q, dq, ws)
-            status = _control(sys_, t, ws)
+            status = _instant(sys_, cfg, k, instant, t, q, dq, ws)
             if status != STATUS_OK:
                 return status, k
-            _actuate(cfg, sys_.noise_key, instant, ws)
             instant += 1
             for i in range(n):
                 e[i] = q[i] - ws.x_law[IN.q_d, i]
@@ -335,14 +211,10 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
 def _rhs(sys_, cfg, t, y, dy, ws):
     """Closed-loop ẏ with the law evaluated at (t, y) (continuous time), the torque loop's
     2πf (τ_c − τ_a) included when y has its row. Returns a status."""
-    n = y.shape[1]
-    for i in range(n):
-        ws.x_law[IN.q, i] = y[ST.q, i]
-        ws.x_law[IN.dq, i] = y[ST.dq, i]
-    status = _control(sys_, t, ws)
+    status = _instant_continuous(sys_, cfg, 0, 0, t, y[ST.q], y[ST.dq], ws)
     if status != STATUS_OK:
         return status
-    if not _stage_slopes(sys_, t, y, ws.held[HD.tau], cfg.lag_rate, dy, ws):
+    if not _stage_slopes(sys_, t, y, ws.held[HD.tau_in], cfg.lag_rate, dy, ws):
         return STATUS_SINGULAR
     return STATUS_OK
 
@@ -445,10 +317,7 @@ def run_dopri5(sys_, cfg, x, ws, acc, out, K, stage, counters):
                         bspl = h * K[0, a, i] - ydiff
                         yi[a, i] = x[a, i] + th * (ydiff + th1 * (bspl + th * ((ydiff - h * K[6, a, i] - bspl)
                                                                                 + th1 * r5[a, i])))
-                for i in range(n):
-                    ws.x_law[IN.q, i] = yi[0, i]
-                    ws.x_law[IN.dq, i] = yi[1, i]
-                status = _control(sys_, tj, ws)
+                status = _instant_continuous(sys_, cfg, 0, 0, tj, yi[0], yi[1], ws)
                 if status != STATUS_OK:
                     return status, j
                 for i in range(n):

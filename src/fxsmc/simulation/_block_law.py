@@ -1,0 +1,58 @@
+"""The law block of a control instant: the nominal model's terms and the control law (eqs. 30-35,
+or any registered or plugged-in law, called through its function pointer) on the law's input
+rows, into ws.y_law; and its call in C (the law itself is exported by :mod:`fxsmc.export`)."""
+
+from __future__ import annotations
+
+from .._jit import inline_kernel, kernel
+from .._kinds import STATUS_LAW_FAILED, STATUS_OK
+from ..plants._dispatch import plant_terms
+from ..plugins import IN, SPLIT_A, SPLIT_B, SPLIT_YA, SPLIT_YB
+
+
+@kernel
+def split_law(sys_, t, ws):
+    """The law in two parts around the model's terms (plugins.LawFunctions): a robot's
+    M0 q̈_d + C0 q̇ + G0 and M0 v of eqs. (31)-(32) by two RNEA passes, M0 not formed. Out of
+    line: one copy for the loop's three control sites."""
+    law, model, x, W = sys_.law, sys_.model, ws.x_law, ws.W
+    if law.begin(law.par, law.gains, law.state, t, x, ws.M0, ws.y_law, W) != STATUS_OK:
+        return STATUS_LAW_FAILED
+    model.model_terms(model.par, x[IN.q], x[IN.dq], W[SPLIT_A], W[SPLIT_B], W[SPLIT_YA], W[SPLIT_YB], ws.model_work)
+    return law.finish(law.par, law.gains, law.state, t, x, ws.M0, ws.y_law, W)
+
+
+@inline_kernel
+def law(sys_, cfg, k, j, t, q, dq, ws):
+    """The block: the law at time t on ws.x_law (rows q, q̇ measured, q_d, q̇_d, q̈_d), its command
+    and parts into ws.y_law."""
+    x = ws.x_law
+    law_ = sys_.law
+    if law_.split and sys_.model.has_model_terms:
+        if split_law(sys_, t, ws) != STATUS_OK:
+            return STATUS_LAW_FAILED
+    else:
+        plant_terms(sys_.model, x[IN.q], x[IN.dq], ws.M0, x[IN.cq0], x[IN.g0], ws.model_work)
+        if law_.fn(law_.par, law_.gains, law_.state, t, x, ws.M0, ws.y_law, ws.W) != STATUS_OK:
+            return STATUS_LAW_FAILED
+    return STATUS_OK
+
+
+def law_call_c(c) -> list[str]:
+    """The exported law's call (``P_control``, fxsmc.export.law_file) on the measured state in the
+    law's precision."""
+    P, M = c.prefix, c.macro
+    return ["for (i = 0; i < N; ++i) {",
+            f"    rq[i] = ({M}_REAL)qm[i];",
+            f"    rdq[i] = ({M}_REAL)dqm[i];",
+            f"    rqd[i] = ({M}_REAL)qd[i];",
+            f"    rdqd[i] = ({M}_REAL)dqd[i];",
+            f"    rddqd[i] = ({M}_REAL)ddqd[i];",
+            "}",
+            f"code = {P}_control(({M}_REAL)t, rq, rdq, rqd, rdqd, rddqd, rtau);",
+            "for (i = 0; i < N; ++i)",
+            "    tau[i] = rtau[i];",
+            f"if (code != {M}_OK) {{",
+            '    failure = "the law rejected its input";',
+            "    break;",
+            "}"]
