@@ -8,6 +8,7 @@ pytest.importorskip("pinocchio")
 pytest.importorskip("example_robot_data")
 pytest.importorskip("mujoco")
 
+from fxsmc import FCFSMC, Actuator, Sensor, simulate  # noqa: E402
 from fxsmc.engines.mujoco import mujoco_model, simulate_mujoco  # noqa: E402
 from fxsmc.plants.robot import RobotArm  # noqa: E402
 from fxsmc.references import constant_reference  # noqa: E402
@@ -48,27 +49,12 @@ def test_joints_locked_at_values_agree_with_mujoco(name, locked):
         assert np.abs(cq + g - bias_mj).max() < TOL * np.abs(cq + g).max()
 
 
-class GravityPD:
-    """τ = G0(q) - Kp e - Kd ė on the nominal model: a law written here in Python, so that the
-    test needs nothing of the compiled controllers."""
+def GravityPD(model, kp=200.0, kd=20.0):
+    """τ = G0(q) - Kp e - Kd ė on the nominal model (eq. 75, stabilising sign): the engine runs
+    fxsmc's compiled control instant, so the law is a compiled one."""
+    from fxsmc import PDGravity
 
-    def __init__(self, model, kp=200.0, kd=20.0):
-        self.model, self.kp, self.kd = model, kp, kd
-
-    def realtime(self):
-        law = self
-
-        class Realtime:
-            s = np.zeros(law.model.n)
-            parts = np.zeros((3, law.model.n))
-
-            def __call__(self, t, q, dq, q_d, dq_d, ddq_d):
-                g0 = law.model.gravity(q)
-                self.parts[0], self.parts[1] = g0, -law.kp * (q - q_d) - law.kd * (dq - dq_d)
-                self.s = dq - dq_d
-                return self.parts[0] + self.parts[1]
-
-        return Realtime()
+    return PDGravity(model=model, kp=kp, kd=kd)
 
 
 def rk4_reference(robot, controller, reference, disturbance, q0, t_final, dt, every=1, limit=np.inf):
@@ -146,13 +132,16 @@ def test_bad_input_is_refused():
         simulate_mujoco(robot, controller, constant_reference([0.0, 0.0]), q0=[0.0] * 6, t_final=0.01, dt=1e-3)
     with pytest.raises(ParameterError, match="integrator must be 'rk4' with the MuJoCo engine"):
         simulate_mujoco(robot, controller, reference, q0=[0.0] * 6, t_final=0.01, dt=1e-3, integrator="euler")
+    with pytest.raises(ParameterError, match="controller must be an fxsmc Controller"):
+        simulate_mujoco(robot, object(), reference, q0=[0.0] * 6, t_final=0.01, dt=1e-3)
+    with pytest.raises(ParameterError, match="one noise stream"):
+        simulate_mujoco(robot, controller, reference, q0=[0.0] * 6, t_final=0.01, dt=1e-3, seed=3,
+                        sensor=Sensor(noise_q=1e-4, seed=4))
 
 
 def test_hardware_blocks_agree_with_the_compiled_loop():
     """Delay, a 100 Hz torque loop (MuJoCo's own filter actuator, integrated by its RK4) and torque
     noise (the same draws): MuJoCo and the compiled loop run the same closed loop."""
-    from fxsmc import FCFSMC, Actuator, simulate
-
     robot = RobotArm.example("ur5", **UNCERTAIN)
     law = FCFSMC(model=robot.nominal(), b0=15.0, m1=0.9, m2=1.1, s0=0.01)
     reference = constant_reference([0.0, -1.0, 1.2, -0.3, 0.6, 0.0])
@@ -180,3 +169,62 @@ def test_a_mujoco_scenario_takes_rk4_and_the_actuator():
     doc["simulation"]["integrator"] = "euler"
     with pytest.raises(ParameterError, match="engine 'mujoco' integrates with RK4.*remove integrator"):
         build(doc)
+
+
+def _sensor_runs(sensor, actuator=None):
+    robot = RobotArm.example("ur5", **UNCERTAIN)
+    law = FCFSMC(model=robot.nominal(), b0=15.0, m1=0.9, m2=1.1, s0=0.01)
+    reference = constant_reference([0.0, -1.0, 1.2, -0.3, 0.6, 0.0])
+    kw = dict(q0=[0.3, -1.2, 1.4, -0.5, 0.8, 0.1], t_final=0.1, dt=1e-4, control_period=1e-3, keep_every=10,
+              sensor=sensor, actuator=actuator)
+    return simulate(robot, law, reference, **kw), simulate_mujoco(robot, law, reference, **kw)
+
+
+@pytest.mark.parametrize("sensor", [Sensor(encoder_bits=16, velocity="difference", velocity_cutoff_hz=200.0),
+                                    Sensor(encoder_bits=16, velocity="difference", noise_q=2e-5, seed=7)],
+                         ids=["difference-filter", "noise"])
+def test_the_sensor_block_runs_in_mujoco_as_in_the_compiled_loop(sensor):
+    """The same compiled control instant on both engines: while the states agree (to 1e-8 here),
+    the encoder gives the same readings at the same instants, so the law, fed bitwise the same
+    measured state and reference, gives bitwise the same sliding variable and torque."""
+    ours, theirs = _sensor_runs(sensor)
+    assert np.abs(ours.q - theirs.q).max() < 1e-8
+    assert np.abs(ours.dq - theirs.dq).max() < 1e-6
+    assert np.array_equal(ours.s, theirs.s)  # the samples kept are control instants: the measured state's
+    assert np.array_equal(ours.tau, theirs.tau)
+    for key in ("settling_time", "mae", "total_variation", "energy_integral", "saturated_fraction"):
+        a, b = getattr(ours.metrics, key), getattr(theirs.metrics, key)
+        assert np.allclose(np.array(a, dtype=float), np.array(b, dtype=float), rtol=1e-6, atol=1e-9, equal_nan=True), key
+    exact, _ = _sensor_runs(None)
+    assert np.abs(exact.q[-1] - ours.q[-1]).max() > 1e-6  # the sensor acts
+
+
+def test_mujoco_draws_the_compiled_loops_noise_stream_of_its_seed():
+    """Sensor and torque noise from the seed's stream, the compiled loop's run 0: the same position
+    draws (bitwise the same readings, so the same law outputs) and the same torque draws (the
+    states agree far inside what one draw of 0.3 N m moves them); another seed, other draws."""
+    sensor, actuator = Sensor(encoder_bits=16, velocity="difference", noise_q=2e-5, seed=21), Actuator(torque_noise=0.3)
+    ours, theirs = _sensor_runs(sensor, actuator)
+    assert np.array_equal(ours.tau, theirs.tau) and np.array_equal(ours.s, theirs.s)
+    assert np.abs(ours.q - theirs.q).max() < 1e-8
+    _, other = _sensor_runs(Sensor(encoder_bits=16, velocity="difference", noise_q=2e-5, seed=22), actuator)
+    assert not np.array_equal(other.s, theirs.s)
+    assert np.abs(other.q[-1] - theirs.q[-1]).max() > 1e-6
+
+
+def test_a_mujoco_scenario_takes_the_sensor():
+    from fxsmc.scenario import build
+
+    doc = {"plant": {"model": "robot", "robot": "ur5"}, "controller": {"type": "pd-gravity", "kp": 100.0, "kd": 20.0},
+           "reference": {"type": "constant", "value": [0.0, -1.0, 1.2, -0.3, 0.6, 0.0]},
+           "simulation": {"engine": "mujoco", "t_final": 0.02, "dt": 1e-3, "q0": [0.3, -1.2, 1.4, -0.5, 0.8, 0.1]},
+           "sensor": {"encoder_bits": 12, "velocity": "difference"}}
+    sc = build(doc)
+    result = sc.run(keep_every=1)
+    direct = simulate_mujoco(sc.plant, sc.controller, sc.reference, sc.disturbance, sensor=sc.sensor,
+                             q0=doc["simulation"]["q0"], t_final=0.02, dt=1e-3)
+    assert result.info["engine"] == "mujoco"
+    assert np.array_equal(result.tau, direct.tau)
+    ideal = simulate_mujoco(sc.plant, sc.controller, sc.reference, sc.disturbance, q0=doc["simulation"]["q0"],
+                            t_final=0.02, dt=1e-3)
+    assert not np.array_equal(result.tau, ideal.tau)  # 12 bits: the readings differ from the state

@@ -337,7 +337,7 @@ class Scenario:
 
             sim = {k: v for k, v in self.simulation.items() if k in MUJOCO_KEYS}
             result = simulate_mujoco(self.plant, controller, self.reference, self.disturbance, keep_every=keep,
-                                     actuator=self.actuator, **sim)
+                                     actuator=self.actuator, sensor=self.sensor, **sim)
             if progress:
                 progress(1.0)
             return result
@@ -345,7 +345,7 @@ class Scenario:
                         actuator=self.actuator, keep_every=keep, progress=progress, **self.simulation)
 
 
-#: the [simulation] keys the MuJoCo engine takes (it integrates with RK4 at dt, no sensor model)
+#: the [simulation] keys the MuJoCo engine takes (it integrates with RK4 at dt)
 MUJOCO_KEYS = ("q0", "dq0", "t_final", "dt", "control_period", "torque_limit", "settling_threshold")
 
 
@@ -493,10 +493,9 @@ def _check_mujoco(plant, sim: dict, sensor) -> None:
     if plant.kind != PLANT_ROBOT:
         raise ScenarioError("[simulation] engine 'mujoco' needs [plant] model = 'robot' (MuJoCo reads the URDF)")
     ignored = sorted(k for k in set(sim) - set(MUJOCO_KEYS) if not (k == "integrator" and sim[k] == "rk4"))
-    if ignored or sensor is not None:
-        raise ScenarioError(f"[simulation] engine 'mujoco' integrates with RK4 at dt (integrator 'rk4') and has no "
-                            "sensor model; remove "
-                            f"{', '.join([*ignored, *(['[sensor]'] if sensor is not None else [])])}")
+    if ignored:  # the sensor is a block of the compiled control instant, which MuJoCo's driver runs
+        raise ScenarioError(f"[simulation] engine 'mujoco' integrates with RK4 at dt (integrator 'rk4'); remove "
+                            f"{', '.join(ignored)}")
     try:
         import mujoco  # noqa: F401  (only whether the extra is installed)
     except ImportError:

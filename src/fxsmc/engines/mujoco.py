@@ -7,10 +7,11 @@ link, link masses and inertias times ``mass_scale``, the armature as ``dof_armat
 friction as ``dof_damping``, the smoothed Coulomb friction fc tanh(q̇/eps) (and any disturbance)
 as a passive force, every constraint off (contacts, joint limits, MuJoCo's own friction loss),
 gravity the RobotArm's. :func:`simulate_mujoco` lets MuJoCo integrate it (RK4 at step dt)
-while fxsmc's law runs each control period and is held in between (zero-order hold).
+while fxsmc's compiled control instant (:mod:`fxsmc.simulation.blocks`: sensor, reference, law,
+saturation, actuator delay and noise) runs each control period and its output is held in
+between (zero-order hold).
 
-The actuator blocks (:class:`~fxsmc.Actuator`) are the compiled loop's: the delay line and the
-torque noise (the same counter-based draws, :mod:`fxsmc.simulation._noise`) in the driver, and
+The stage blocks are MuJoCo's: its plant, the disturbance and friction as a passive force, and
 the torque loop of finite bandwidth as MuJoCo's own first-order actuator dynamics (one joint
 actuator per joint, ``dyntype = filter`` with time constant 1/(2πf), unit gain), whose state
 MuJoCo's RK4 integrates with q and q̇.
@@ -25,15 +26,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._kinds import STATUS_OK
 from .._validation import ParameterError, check_greater
+from ..controllers import Controller
 from ..metrics import metrics_from_samples
 from ..plants.robot import RobotArm
 from ..plants.robot_model import PRISMATIC, block_view
+from ..plugins import IN, OUT
 from ..signals import signal_eval
-from ..simulation._noise import CHANNEL_TAU, draw, stream_key
+from ..simulation._loop import control_instant_call
+from ..simulation._system import HELD, new_workspace
 from ..simulation.actuator import Actuator
 from ..simulation.result import SimulationDiverged, SimulationResult
+from ..simulation.sensors import Sensor
+from ..simulation.simulate import _STATUS, prepare_run
 
+HD = HELD.index
 PAYLOAD_BODY = "fxsmc_payload"
 # MuJoCo needs a body with mass to have some rotational inertia; a point mass gets this much
 # (kg m^2), far below what the agreement tests resolve
@@ -194,24 +202,31 @@ def mujoco_model(plant: RobotArm, dt: float = 1e-3, bandwidth_hz: float | None =
 def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *, q0, dq0=None, t_final: float, dt: float,
                     control_period: float | None = None, torque_limit=None, settling_threshold: float = 1e-4,
                     keep_every: int = 1, raise_on_divergence: bool = True, integrator: str = "rk4",
-                    actuator: Actuator | None = None, seed: int = 0) -> SimulationResult:
+                    actuator: Actuator | None = None, sensor: Sensor | None = None, seed: int = 0) -> SimulationResult:
     """Closed loop with MuJoCo integrating the true ``plant`` (RK4, step ``dt``).
 
-    ``controller.realtime()`` gives the law; it is evaluated at t = k·``control_period`` on
-    MuJoCo's state and ``reference.evaluate(t)``, saturated to ``torque_limit`` and held as
-    ``qfrc_applied`` until the next control instant. The disturbance τ_d(t) is evaluated at
-    each RK4 stage, as in fxsmc's compiled loop. Samples are taken at every step; metrics use
-    all of them, the result keeps every ``keep_every``-th. A diverging run raises
-    :class:`~fxsmc.simulation.result.SimulationDiverged` carrying the partial result, or with
-    ``raise_on_divergence=False`` returns it with ``status="diverged"``. ``integrator`` may only
-    be "rk4", MuJoCo's integrator here. ``actuator`` (delay, bandwidth, torque noise) acts between
-    the saturated command and the joint as in the compiled loop; the torque noise draws from
-    the stream of ``seed`` (the compiled loop's run 0 of that seed).
+    At t = k·``control_period`` the compiled control instant of :mod:`fxsmc.simulation.blocks`
+    runs on MuJoCo's state, the same kernel as :func:`~fxsmc.simulate`'s loop with the run packed
+    by the same driver (:func:`~fxsmc.simulation.simulate.prepare_run`): the ``sensor`` (encoder,
+    velocity by differencing or filter, noise), the reference, the law (any
+    :class:`~fxsmc.controllers.Controller`, a plugin law included), the saturation to
+    ``torque_limit`` and the ``actuator``'s delay line and torque noise; the actuator input is
+    held as ``qfrc_applied`` (or as the torque loop's ``ctrl``) until the next instant. The
+    disturbance τ_d(t) is evaluated at each RK4 stage, as in fxsmc's compiled loop. Samples are
+    taken at every step, the error against the reference of the last control instant (as the
+    compiled loop); metrics use all of them, the result keeps every ``keep_every``-th. A diverging
+    run raises :class:`~fxsmc.simulation.result.SimulationDiverged` carrying the partial result,
+    or with ``raise_on_divergence=False`` returns it with ``status="diverged"``. ``integrator``
+    may only be "rk4", MuJoCo's integrator here. The noise draws from the stream of
+    ``sensor.seed`` (or ``seed`` without a sensor): the compiled loop's run 0 of that seed.
     """
     mujoco = _mujoco()
     if integrator != "rk4":
         raise ParameterError(f"integrator must be 'rk4' with the MuJoCo engine (MuJoCo integrates with "
                              f"RK4 at dt), got {integrator!r}")
+    if not isinstance(controller, Controller):
+        raise ParameterError(f"the MuJoCo engine runs fxsmc's compiled control instant: controller must be an fxsmc "
+                             f"Controller (a registered law or a plugin law, fxsmc.plugins), got {type(controller).__name__}")
     n = plant.n
     q0 = np.asarray(q0, dtype=float)
     dq0 = np.zeros(n) if dq0 is None else np.asarray(dq0, dtype=float)
@@ -223,29 +238,28 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
             raise ParameterError(f"{what} has {obj.n} channels but the plant has {n} joints")
     check_greater("dt", dt, 0.0, "simulation step")
     check_greater("t_final", t_final, 0.0, "simulation horizon")
-    from ..simulation.checks import check_actuator
-
-    actuator = check_actuator("actuator", actuator, False, float(dt), getattr(controller, "name", "the law"))
     period = dt if control_period is None else float(control_period)
     every = int(round(period / dt))
     if every < 1 or abs(every * dt - period) > 1e-9 * max(period, dt):
         raise ParameterError(f"control_period must be a positive multiple of dt = {dt:g} s, got {period:g} s")
-    if not (isinstance(keep_every, (int, np.integer)) and keep_every >= 1):
-        raise ParameterError(f"keep_every must be an integer >= 1, got {keep_every!r}")
-    tau_max = np.full(n, np.inf) if torque_limit is None else np.broadcast_to(np.asarray(torque_limit, float), (n,)).copy()
-    if np.any(tau_max <= 0):
-        raise ParameterError(f"torque_limit must be > 0 on every joint, got {tau_max.tolist()}")
+    if sensor is None:
+        sensor = Sensor(seed=seed)
+    elif seed not in (0, sensor.seed):
+        raise ParameterError(f"seed = {seed} and sensor.seed = {sensor.seed}: the run has one noise stream; give one")
+    # the closed loop packed as the compiled loop packs it (every argument checked there too)
+    run = prepare_run(plant, controller, reference, disturbance, q0=q0, dq0=dq0, t_final=t_final, dt=dt,
+                      integrator="rk4", control_period=period, torque_limit=torque_limit, sensor=sensor,
+                      settling_threshold=settling_threshold, keep_every=keep_every, actuator=actuator)
+    system, cfg, actuator = run.system, run.cfg, run.actuator
+    ws = new_workspace(n, controller.model.workspace_size(), plant.workspace_size(), cfg.delay)
+    tau_max = system.tau_max
 
     mj = mujoco_model(plant, dt, actuator.bandwidth_hz)
     data = mujoco.MjData(mj.model)
     mj.set_state(data, q0, dq0)
-    rt = controller.realtime()
     par = plant.params()
     fc = np.array([block_view(par, "friction_coulomb", i)[0] for i in range(n)])
     eps = block_view(par, "friction_smoothing")[0]
-
-    # signals packed once and evaluated into preallocated arrays
-    ref_par, qd_buf = reference.pack(), np.empty((3, n))
     dist_par, td_buf = (disturbance.pack(), np.empty((3, n))) if disturbance is not None else (None, None)
 
     def passive(model, d):  # Coulomb friction and τ_d at the stage's time and velocity
@@ -258,11 +272,8 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
     steps = int(math.floor(t_final / dt + 1e-9))
     t = np.arange(steps + 1) * dt
     rec = {k: np.empty((steps + 1, n)) for k in ("q", "dq", "q_d", "dq_d", "s", "tau", "p0", "p1", "p2")}
-    tau = np.zeros(n)
+    x_law, y_law, held = ws.x_law, ws.y_law, ws.held
     saturated = np.zeros(n)
-    delay, sigma, noise_key = actuator.delay, actuator.torque_noise, np.uint64(stream_key(seed, 0))
-    line = np.zeros((delay + 1, n))  # the saturated torques in flight, a ring indexed by instant
-    tau_in = np.zeros(n)  # after the delay and the noise: the plant's torque, or the torque loop's input
     instant = 0
     use_callback = bool(np.any(fc != 0.0)) or disturbance is not None
     if use_callback:
@@ -272,20 +283,18 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
     try:
         for k in range(steps + 1):
             q, dq = mj.state(data)
-            signal_eval(reference.kind, ref_par, t[k], qd_buf[0], qd_buf[1], qd_buf[2])
-            q_d, dq_d, ddq_d = qd_buf
             if k % every == 0:
-                command = rt(t[k], q, dq, q_d, dq_d, ddq_d)
-                saturated += np.abs(command) >= tau_max
-                tau = np.clip(command, -tau_max, tau_max)
-                s, parts = rt.s.copy(), rt.parts.copy()
-                line[instant % (delay + 1)] = tau
-                tau_in = line[(instant - delay) % (delay + 1)].copy() if instant >= delay else np.zeros(n)
-                if sigma > 0.0:
-                    tau_in += sigma * np.array([draw(noise_key, instant, CHANNEL_TAU, i, n) for i in range(n)])
+                code = control_instant_call(system, cfg, k, instant, t[k], q, dq, ws)
+                if code != STATUS_OK:
+                    status, why = _STATUS[int(code)]
+                    message = f"simulation {status} at t = {t[k]:.6g} s: {why} (last good sample kept)"
+                    steps = k - 1
+                    break
+                saturated += np.abs(y_law[OUT.tau]) >= tau_max
                 instant += 1
-            for key, v in (("q", q), ("dq", dq), ("q_d", q_d), ("dq_d", dq_d), ("s", s), ("tau", tau),
-                           ("p0", parts[0]), ("p1", parts[1]), ("p2", parts[2])):
+            for key, v in (("q", q), ("dq", dq), ("q_d", x_law[IN.q_d]), ("dq_d", x_law[IN.dq_d]), ("s", y_law[OUT.s]),
+                           ("tau", held[HD.tau]), ("p0", y_law[OUT.part0]), ("p1", y_law[OUT.part1]),
+                           ("p2", y_law[OUT.part2])):
                 rec[key][k] = v
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))) or data.warning[bad_qacc].number > 0:
                 # MuJoCo resets the state itself when q̈ blows up: count that as divergence too
@@ -297,9 +306,9 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
             if k == steps:
                 break
             if mj.actuators is None:
-                data.qfrc_applied[mj.dof] = tau_in
+                data.qfrc_applied[mj.dof] = held[HD.tau_in]
             else:
-                data.ctrl[mj.actuators] = tau_in
+                data.ctrl[mj.actuators] = held[HD.tau_in]
             data.time = t[k]
             mujoco.mj_step(mj.model, data)
     finally:
@@ -309,14 +318,14 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
     metrics = metrics_from_samples(t[:last], rec["q"][:last] - rec["q_d"][:last], rec["tau"][:last], settling_threshold)
     metrics = dataclasses.replace(metrics, saturated_fraction=(saturated / (steps // every + 1)).tolist())
     keep = slice(0, last, keep_every)
+    info = dict(engine="mujoco", integrator="rk4", dt=dt, control_period=period, t_final=t_final, n=n, keep_every=keep_every)
+    if not actuator.is_ideal:
+        info.update(actuator_delay=actuator.delay, actuator_bandwidth_hz=actuator.bandwidth_hz,
+                    actuator_torque_noise=actuator.torque_noise)
     result = SimulationResult(
         t=t[keep], q=rec["q"][keep], dq=rec["dq"][keep], q_d=rec["q_d"][keep], dq_d=rec["dq_d"][keep], s=rec["s"][keep],
         tau=rec["tau"][keep], tau_parts=np.stack([rec["p0"][keep], rec["p1"][keep], rec["p2"][keep]]), metrics=metrics,
-        status=status, message=message,
-        info=dict(engine="mujoco", integrator="rk4", dt=dt, control_period=period, t_final=t_final, n=n, keep_every=keep_every,
-                  **({} if actuator.is_ideal else dict(actuator_delay=actuator.delay,
-                                                       actuator_bandwidth_hz=actuator.bandwidth_hz,
-                                                       actuator_torque_noise=actuator.torque_noise))),
+        status=status, message=message, info=info,
     )
     if status != "ok" and raise_on_divergence:
         raise SimulationDiverged(message, result)
