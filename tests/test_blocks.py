@@ -3,15 +3,25 @@ runs, and a new block is its own kernel plus one registry line."""
 
 import numpy as np
 import pytest
+from numba import njit
 
-from fxsmc import FCFSMC, Sensor, TwoLinkArm, paper_reference
-from fxsmc._kinds import STATUS_LAW_FAILED, STATUS_TORQUE_NONFINITE
+from fxsmc import FCFSMC, Actuator, Sensor, TwoLinkArm, paper_reference
+from fxsmc._kinds import STATUS_LAW_FAILED, STATUS_OK, STATUS_TORQUE_NONFINITE
 from fxsmc.plugins import IN
 from fxsmc.simulation import _loop, blocks
 from fxsmc.simulation._system import HELD, new_workspace
 from fxsmc.simulation.simulate import prepare_run
 
 HD = HELD.index
+OFFSET = np.array([0.25, -0.5])
+
+
+@njit(_nrt=False, inline="always")
+def torque_offset(sys_, cfg, k, j, t, q, dq, ws):
+    """A trivial block: a constant torque added to the actuator's input."""
+    for i in range(ws.held.shape[1]):
+        ws.held[HD.tau_in, i] += OFFSET[i]
+    return STATUS_OK
 
 
 def _prepared(**kw):
@@ -44,6 +54,34 @@ def test_the_c_instant_is_emitted_in_block_order():
 class _Lit:
     def lit(self, v):
         return repr(float(v))
+
+
+def test_a_new_block_is_one_registry_line_and_the_instant_runs_it():
+    """A scratch registry: the package's blocks plus a constant torque offset after the actuator.
+    The instant generated from it runs every declared block as the package's does, then the new
+    one: the actuator's input carries the offset exactly, nothing else changes."""
+    scratch = dict(blocks.BLOCKS)
+    blocks.register(blocks.Block("torque_offset", torque_offset, None, None, lambda c: ["/* offset */"]), scratch)
+    order = (*blocks.CONTROL_INSTANT, "torque_offset")
+    instant = blocks.control_instant(order, scratch, inline=False)
+    with pytest.raises(ValueError, match="registered already"):
+        blocks.register(blocks.Block("torque_offset", torque_offset), scratch)
+    assert "torque_offset" not in blocks.BLOCKS  # the package's registry is untouched
+    run, ws_pkg = _prepared(sensor=Sensor(encoder_bits=14, noise_q=1e-4, seed=2), actuator=Actuator(torque_noise=0.1))
+    _, ws_new = _prepared(sensor=Sensor(encoder_bits=14, noise_q=1e-4, seed=2), actuator=Actuator(torque_noise=0.1))
+    q, dq = np.array([1.0, 1.5]), np.array([0.2, -0.1])
+    for j in range(5):
+        t = j * 1e-3
+        assert _loop.control_instant_call(run.system, run.cfg, 10 * j, j, t, q, dq, ws_pkg) == STATUS_OK
+        assert instant(run.system, run.cfg, 10 * j, j, t, q, dq, ws_new) == STATUS_OK
+        assert np.array_equal(ws_new.x_law, ws_pkg.x_law) and np.array_equal(ws_new.y_law, ws_pkg.y_law)
+        assert np.array_equal(ws_new.held[HD.tau], ws_pkg.held[HD.tau])
+        assert np.array_equal(ws_new.held[HD.tau_in], ws_pkg.held[HD.tau_in] + OFFSET)
+        q = q + 1e-3 * dq
+    # and the C instant of the scratch declaration has the new block's statement last
+    c = blocks.CContext(t=_Lit(), prefix="fx", macro="FX", sensor=None, reference=paper_reference(), disturbance=None,
+                        has_disturbance=False, dt=1e-4, period=1e-3, ctrl_every=10, delay=0, torque_noise=0.0, lag=0.0)
+    assert blocks.c_instant(c, order, scratch).rstrip().endswith("/* offset */")
 
 
 def test_a_failing_block_stops_the_instant_before_the_next():
