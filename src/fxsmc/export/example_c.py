@@ -1,9 +1,10 @@
 """``example_loop.c``: the exported law closing the loop on the scenario's true plant, in C.
 
-The same loop as the fixed-step simulator (:mod:`fxsmc.simulation._loop`), transcribed: sample
-k at t_k = k dt, at every control instant the sensor reads the state, the reference is
-evaluated and the law (``P_control``, saturation included) computes τ, held until the next
-instant; the true plant (the two-link arm of eq. 68 in closed form, or a robot from URDF: M
+The same loop as the fixed-step simulator (:mod:`fxsmc.simulation._loop`), emitted from the same
+declaration (:mod:`fxsmc.simulation.blocks`: each block's C next to its kernel, in the declared
+order): sample k at t_k = k dt, at every control instant the sensor reads the state, the
+reference is evaluated and the law (``P_control``, saturation included) computes τ, the actuator
+delays it and adds its noise, held until the next instant; the true plant (the two-link arm of eq. 68 in closed form, or a robot from URDF: M
 by CRBA, C q̇ + G and friction by RNEA, q̈ by Cholesky) is integrated by RK4 (or semi-implicit
 Euler) at the scenario's dt with the disturbance at every stage; the settling time of each joint is that of
 :mod:`fxsmc.metrics`: the first sample time after which |e_i| < threshold for good, with e the

@@ -3,7 +3,8 @@ delay of whole control periods, a first-order torque loop of finite bandwidth, a
 torque noise. None of it is in the paper, whose Section 5 loop assumes the commanded torque
 reaches the joint at once; every field defaults to that ideal actuator.
 
-Order in the loop (:mod:`._loop`): law → saturation → delay → + noise → torque loop → plant.
+Order in the loop (declared in :mod:`.blocks`): law → saturation → delay → + noise (the actuate
+block, :mod:`._block_actuator`) → torque loop (a row of the stage, :mod:`._block_stage`) → plant.
 The metrics and the stored ``tau`` are the law's saturated command (what Table 3 measures);
 the plant receives the actuator's output.
 """

@@ -1,6 +1,7 @@
 """Measurement model of a real control loop (Section 5): a quantised absolute encoder and
 velocity by differencing, optionally low-pass filtered; beyond the paper, Gaussian noise on the
-position (before quantisation) and on a measured velocity, from a seeded stream."""
+position (before quantisation) and on a measured velocity, from a seeded stream. The settings;
+the block that applies them is :mod:`._block_sensor` (declared in :mod:`.blocks`)."""
 
 from __future__ import annotations
 
