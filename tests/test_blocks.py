@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from numba import njit
 
-from fxsmc import FCFSMC, Actuator, Sensor, TwoLinkArm, paper_reference
+from fxsmc import FCFSMC, Actuator, Sensor, TwoLinkArm, paper_reference, simulate
 from fxsmc._kinds import STATUS_LAW_FAILED, STATUS_OK, STATUS_TORQUE_NONFINITE
 from fxsmc.plugins import IN
 from fxsmc.simulation import _loop, blocks
@@ -97,3 +97,55 @@ def test_a_failing_block_stops_the_instant_before_the_next():
 def test_unknown_blocks_are_named():
     with pytest.raises(ValueError, match="unknown block.*observer"):
         blocks.control_instant(("measure", "observer"))
+
+
+_ADDED_BLOCK = '''
+import sys
+
+import numpy as np
+from numba import njit
+
+from fxsmc import TwoLinkArm, simulate
+from fxsmc._kinds import STATUS_OK
+from fxsmc.controllers import OpenLoop
+from fxsmc.simulation import _loop, blocks
+from fxsmc.simulation._system import HELD
+
+TAU_IN = HELD.index.tau_in
+
+
+@njit(_nrt=False, inline="always")
+def torque_offset(sys_, cfg, k, j, t, q, dq, ws):
+    ws.held[TAU_IN, 0] += 0.5
+    ws.held[TAU_IN, 1] -= 0.25
+    return STATUS_OK
+
+
+blocks.register(blocks.Block("torque_offset", torque_offset, torque_offset))  # the registry line
+# what importing _loop does once blocks.py declares the block, before anything is compiled
+_loop._instant = blocks.control_instant((*blocks.CONTROL_INSTANT, "torque_offset"))
+r = simulate(TwoLinkArm.paper_true(), OpenLoop(torque=[1.0, 2.0]), q0=[1.0, 1.5], t_final=0.05, dt=1e-4)
+np.save(sys.argv[1], np.stack([r.q, r.tau]))
+'''
+
+
+@pytest.mark.slow
+def test_the_compiled_loop_runs_a_block_added_to_the_declaration(tmp_path):
+    """A new block in a fresh process with its own empty compiled cache (the loop is compiled
+    against the declaration, so a new block takes one compile, as an edit of blocks.py does): the
+    loop runs it after the actuator, the plant receives the command plus the offset, bitwise the
+    run of a law that commands that sum, and the metrics still see the law's command."""
+    import os
+    import subprocess
+    import sys
+
+    script, out = tmp_path / "added_block.py", tmp_path / "run.npy"
+    script.write_text(_ADDED_BLOCK)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}  # never the package's cache
+    subprocess.run([sys.executable, str(script), str(out)], env=env, check=True, timeout=900)
+    q, tau = np.load(out)
+    from fxsmc.controllers import OpenLoop
+
+    same_torque = simulate(TwoLinkArm.paper_true(), OpenLoop(torque=[1.5, 1.75]), q0=[1.0, 1.5], t_final=0.05, dt=1e-4)
+    assert np.array_equal(q, same_torque.q)
+    assert np.all(tau == [1.0, 2.0])  # the held command, before the new block
