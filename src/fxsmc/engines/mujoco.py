@@ -34,7 +34,7 @@ from ..plants.robot import RobotArm
 from ..plants.robot_model import PRISMATIC, block_view
 from ..plugins import IN, OUT
 from ..signals import signal_eval
-from ..simulation._loop import control_instant_call
+from ..simulation._loop import control_instant_entry
 from ..simulation._system import HELD, new_workspace
 from ..simulation.actuator import Actuator
 from ..simulation.result import SimulationDiverged, SimulationResult
@@ -253,6 +253,7 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
     system, cfg, actuator = run.system, run.cfg, run.actuator
     ws = new_workspace(n, controller.model.workspace_size(), plant.workspace_size(), cfg.delay)
     tau_max = system.tau_max
+    control_instant = control_instant_entry(system, cfg, np.zeros(n), ws)  # dispatched once, not per call
 
     mj = mujoco_model(plant, dt, actuator.bandwidth_hz)
     data = mujoco.MjData(mj.model)
@@ -284,7 +285,7 @@ def simulate_mujoco(plant: RobotArm, controller, reference, disturbance=None, *,
         for k in range(steps + 1):
             q, dq = mj.state(data)
             if k % every == 0:
-                code = control_instant_call(system, cfg, k, instant, t[k], q, dq, ws)
+                code = control_instant(system, cfg, k, instant, t[k], q, dq, ws)
                 if code != STATUS_OK:
                     status, why = _STATUS[int(code)]
                     message = f"simulation {status} at t = {t[k]:.6g} s: {why} (last good sample kept)"

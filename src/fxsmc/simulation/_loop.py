@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 from numba import njit
 
 from .._jit import inline_kernel, kernel
@@ -71,6 +72,16 @@ def control_instant_call(sys_, cfg, k, j, t, q, dq, ws):
     true state (q, q̇), as a call: the MuJoCo driver's, once per control period. Returns a status;
     the held torques are in ws.held, the law's input and output in ws.x_law, ws.y_law."""
     return _instant(sys_, cfg, k, j, t, q, dq, ws)
+
+
+def control_instant_entry(sys_, cfg, q, ws):
+    """:func:`control_instant_call` compiled for the types of these arguments (q: a state vector)
+    and returned as its entry point, for a driver that calls it from Python once per control
+    period (the MuJoCo engine): dispatching on the types at every call costs about 0.4 ms for a
+    robot's System of function pointers, unboxing the arguments about 50 µs (measured, Panda)."""
+    sig = tuple(numba.typeof(a) for a in (sys_, cfg, 0, 0, 0.0, q, q, ws))
+    control_instant_call.compile(sig)
+    return control_instant_call.get_overload(sig)
 
 
 @kernel
