@@ -55,3 +55,37 @@ def test_the_stamp_covers_every_source_file_and_the_tool_versions(tmp_path, monk
 
     monkeypatch.setattr(numba, "__version__", numba.__version__ + ".other")  # nor does another Numba
     assert source_stamp(tmp_path) != added
+
+
+def test_a_kernel_called_with_constants_compiles_once_for_their_type(tmp_path, monkeypatch):
+    (tmp_path / "constants_module.py").write_text(
+        "from fxsmc._jit import kernel\n\n"
+        "@kernel\ndef callee(a, code):\n    return a + code\n\n"
+        "@kernel\ndef caller(a):\n    return callee(a, 1) + callee(a, 2) + callee(a, True)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import constants_module
+
+    assert constants_module.caller(1.0) == 7.0
+    # Numba alone compiles callee for Literal[int](1), Literal[int](2) and Literal[bool](True)
+    assert [str(s) for s in constants_module.callee.signatures] == ["(float64, int64)", "(float64, bool)"]
+
+
+def test_the_loop_is_compiled_once_for_single_runs_and_the_generic_batch():
+    """The generic batch engine calls run_fixed(..., 0, ...) from compiled code: the same one
+    signature of plain types as simulate's call from Python (it was one more, the whole loop
+    compiled again), and the same numbers."""
+    import numpy as np
+    from numba.core import types
+
+    from fxsmc import SFSMC, Sensor, TwoLinkArm, paper_reference, simulate, simulate_batch
+    from fxsmc.simulation import _loop
+
+    arm = TwoLinkArm.paper_true()
+    single = simulate(arm, SFSMC(), q0=[1.0, 1.5], t_final=2e-3, dt=1e-4, sensor=Sensor(noise_q=1e-6, seed=3))
+    batch = simulate_batch(arm, SFSMC(), paper_reference(), q0s=np.array([[1.0, 1.5], [1.1, 1.4]]), t_final=2e-3,
+                           dt=1e-4, sensor=Sensor(noise_q=1e-6, seed=3))
+    assert batch.status.tolist() == ["ok", "ok"] and single.status == "ok"
+    assert len(_loop.run_fixed.signatures) == 1, _loop.run_fixed.signatures
+    assert not any(isinstance(a, types.Literal) for a in _loop.run_fixed.signatures[0])
+    # the batch's run 0 is the single run (same start, same noise stream)
+    assert batch.mae[0] == single.metrics.mae and batch.torque_max[0].tolist() == single.metrics.torque_max

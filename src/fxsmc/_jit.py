@@ -23,6 +23,17 @@ control step; with the square-root paths of ``functions._pow`` they took the ben
 from 0.50 s to 0.32 s (C: 0.285 s). Inlining the control laws as well multiplied the first compile
 time (24 s to 87 s) for no gain; laws are called through a function pointer instead (see
 :mod:`fxsmc.plugins`), which is what lets a user's own law run in the same compiled loop.
+
+Typed by type, not by value
+---------------------------
+Numba types a constant argument of a call made from compiled code as a literal
+(``Literal[int](0)``), and compiles the callee once more for every such constant: the batch
+engine's ``run_fixed(..., 0, ...)`` compiled the whole loop a second time (11 s of CPU time,
+``benchmarks/bench_compile.py``), each status code a copy of the lanes' ``_finish``, each noise
+channel one of the draw. The kernels here are typed by their arguments' types only (one
+compilation per type signature, constants cast at the call), which is also what a call from
+Python gets; inlined kernels are unaffected (their body is inlined before typing, so their
+constants still fold).
 """
 
 from __future__ import annotations
@@ -34,6 +45,8 @@ from pathlib import Path
 import numba
 import numpy
 from numba import njit
+from numba.core import types
+from numba.core.registry import CPUDispatcher
 from numba.core.caching import (CompileResultCacheImpl, FunctionCache, InTreeCacheLocator, UserProvidedCacheLocator,
                                 UserWideCacheLocator)
 
@@ -77,9 +90,20 @@ class _PackageCache(FunctionCache):
     _impl_class = _PackageCacheImpl
 
 
+class _TypedDispatcher(CPUDispatcher):
+    """A dispatcher that compiles a call from compiled code for its arguments' types, not for
+    the values of its constant arguments (see the module's docstring)."""
+
+    def get_call_template(self, args, kws):
+        return super().get_call_template(tuple(types.unliteral(a) for a in args),
+                                         {k: types.unliteral(v) for k, v in kws.items()})
+
+
 def _cached(dispatcher):
     # what Dispatcher.enable_caching() does, with the package-wide stamp
     dispatcher._cache = _PackageCache(dispatcher.py_func)
+    if type(dispatcher) is CPUDispatcher and dispatcher.targetoptions.get("inline", "never") == "never":
+        dispatcher.__class__ = _TypedDispatcher
     return dispatcher
 
 
