@@ -6,6 +6,7 @@ cache warm (measured in this run).
     python benchmarks/bench_compile.py                         # all three, several minutes
     python benchmarks/bench_compile.py two-link panda          # some of them
     python benchmarks/bench_compile.py reproduce --experiments fixed-time table3
+    python benchmarks/bench_compile.py cli                     # the command itself, wall seconds only
 
 Each scenario runs twice in a fresh process with ``NUMBA_CACHE_DIR`` an empty temporary folder:
 cold (everything compiles), then warm (everything loads). The compile time of a kernel is read
@@ -15,6 +16,11 @@ its ``inline="always"`` callees, which Numba compiles whole before it inlines th
 counted for them, not for it. Times are thread CPU seconds (compilation is single-threaded and
 holds Numba's lock), so that a loaded machine inflates them less than wall seconds; the wall
 seconds of the whole scenario are printed beside them.
+
+``cli`` times the README's command, ``fxsmc reproduce --out DIR``, in wall seconds: with an empty
+cache as it runs (the later experiments' kernels compiled by a second process meanwhile,
+``fxsmc.experiments._warmup``), with an empty cache and ``FXSMC_WARMUP=0`` (one process), and
+with the cache warm.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ from pathlib import Path
 
 from numba.core import event
 
-SCENARIOS = ("two-link", "panda", "reproduce")
+SCENARIOS = ("two-link", "panda", "reproduce", "cli")
 
 
 # ------------------------------------------------------------------------------------------------
@@ -143,6 +149,25 @@ def measure(scenario: str, experiments: list[str], cache: str | None = None) -> 
         return once(folder), once(folder)
 
 
+def command_times(experiments: list[str]) -> dict:
+    """Wall seconds of ``fxsmc reproduce`` (the selected experiments): cold, cold in one process, warm."""
+    def once(cache, warmup):
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache, "FXSMC_WARMUP": warmup}
+        with tempfile.TemporaryDirectory() as out:
+            t = time.perf_counter()
+            subprocess.run([sys.executable, "-c", "from fxsmc.cli import app; app()", "reproduce", *experiments,
+                            "--out", str(Path(out) / "out")], env=env, check=True, stdout=subprocess.DEVNULL)
+            return time.perf_counter() - t
+
+    times = {}
+    with tempfile.TemporaryDirectory() as cache:
+        times["cold, one process"] = once(cache, "0")
+    with tempfile.TemporaryDirectory() as cache:
+        times["cold"] = once(cache, "1")
+        times["warm"] = once(cache, "1")
+    return times
+
+
 def report(scenario: str, cold: dict, warm: dict, top: int) -> None:
     kernels = cold["kernels"]
     total_cpu = sum(k["cpu"] for k in kernels.values())
@@ -190,6 +215,12 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.1f}, {os.cpu_count()} cores")
     records = {}
     for scenario in args.scenarios or SCENARIOS:
+        if scenario == "cli":
+            times = records[scenario] = command_times(args.experiments if args.experiments != list(EXPERIMENTS) else [])
+            print(f"\n== fxsmc reproduce (wall s): " + ", ".join(f"{k} {v:.1f}" for k, v in times.items())
+                  + f"; cold / warm {times['cold'] / times['warm']:.1f}, "
+                  f"one process / with the second {times['cold, one process'] / times['cold']:.2f}")
+            continue
         cold, warm = measure(scenario, args.experiments)
         records[scenario] = {"cold": cold, "warm": warm}
         report(scenario, cold, warm, args.top)

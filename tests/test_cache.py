@@ -89,3 +89,37 @@ def test_the_loop_is_compiled_once_for_single_runs_and_the_generic_batch():
     assert not any(isinstance(a, types.Literal) for a in _loop.run_fixed.signatures[0])
     # the batch's run 0 is the single run (same start, same noise stream)
     assert batch.mae[0] == single.metrics.mae and batch.torque_max[0].tolist() == single.metrics.torque_max
+
+
+def test_the_reproduction_warms_up_every_later_job_in_a_second_process(monkeypatch):
+    from fxsmc.experiments import _warmup
+
+    assert _warmup.plan(["fixed-time"], "nominal") == ["fixed-time:1"]  # the reproduction starts with job 0
+    assert _warmup.plan(["functions", "fixed-time"], "nominal") == ["fixed-time:0", "fixed-time:1"]
+    assert _warmup.plan(["table3", "sampling"], "nominal") == []
+    monkeypatch.setattr(_warmup, "cache_is_cold", lambda: False)
+    assert _warmup.start(["functions", "fixed-time"], "nominal") is None  # a warm cache: nothing to do
+    monkeypatch.setattr(_warmup, "cache_is_cold", lambda: True)
+    monkeypatch.setenv("FXSMC_WARMUP", "0")
+    assert _warmup.start(["functions", "fixed-time"], "nominal") is None
+
+
+def test_a_warm_up_job_compiles_what_its_experiment_then_only_loads(tmp_path):
+    """The second process's job (fixed-time's generic batches) fills an empty cache with exactly
+    the specialisations the experiment's own runs then call: they compile nothing."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path), "FXSMC_WARMUP": "1"}
+    subprocess.run([sys.executable, "-m", "fxsmc.experiments._warmup", "fixed-time:1"], env=env, check=True)
+    script = ("from numba.core import event\n"
+              "compiled = []\n"
+              "class L(event.Listener):\n"
+              "    def on_start(self, e): compiled.append(e.data['dispatcher'].py_func.__qualname__)\n"
+              "    def on_end(self, e): pass\n"
+              "from fxsmc.experiments import fixed_time as f, _warmup\n"
+              "from fxsmc.experiments._common import paper_controller\n"
+              "with event.install_listener('numba:compile', L()):\n"
+              "    for name in f.LAWS[2:]:\n"
+              "        b = f._batch(paper_controller(name), *f._starts(f.NORMS[:3]), 1e-3, 1e-5)\n"
+              "        assert b.status.tolist() == ['ok'] * 3\n"
+              "print(compiled, _warmup.cache_is_cold())\n")
+    out = subprocess.run([sys.executable, "-c", script], env=env, check=True, capture_output=True, text=True).stdout
+    assert out.split() == ["[]", "False"]

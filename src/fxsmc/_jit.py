@@ -124,3 +124,9 @@ def kernel(fn):
 def inline_kernel(fn):
     """A compiled kernel inlined into its callers at Numba's level."""
     return _cached(njit(_nrt=False, inline="always")(fn))
+
+
+def is_cached(dispatcher) -> bool:
+    """Whether the disk cache holds a compilation of ``dispatcher`` for the current package stamp."""
+    cache = getattr(dispatcher, "_cache", None)
+    return isinstance(cache, _PackageCache) and bool(cache._cache_file._load_index())

@@ -25,6 +25,7 @@ def reproduce(
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .._io import check_output_folder, output_set
+    from ..experiments import _warmup
     from ..report import write_report
 
     selected = names or list(EXPERIMENTS)
@@ -37,17 +38,23 @@ def reproduce(
     start = time.perf_counter()
     bar = Progress(TextColumn("{task.description:<20}", markup=False), BarColumn(), TextColumn("{task.percentage:>3.0f}%"),
                    TimeElapsedColumn(), console=console)
-    with output_set(out, keep_others=True) as tmp:
-        with bar:
-            for name in selected:
-                module, what = EXPERIMENTS[name]
-                task = bar.add_task(name, total=1.0)
-                kwargs = {} if name in ("functions", "surfaces") else {"M0": m0}
-                result = module.run(tmp, progress=lambda f, task=task: bar.update(task, completed=f), **kwargs)
-                bar.update(task, completed=1.0)
-                say(f"{name}: {what} -> {', '.join(result['files'])}")
-        table3 = (tmp / "table3.md").read_text() if "table3" in selected else None
-        write_report(tmp, carried=out)
+    # with an empty compiled cache, the later experiments' kernels compile in a second process
+    # meanwhile (experiments._warmup); the results do not depend on it
+    warmup = _warmup.start(selected, m0)
+    try:
+        with output_set(out, keep_others=True) as tmp:
+            with bar:
+                for name in selected:
+                    module, what = EXPERIMENTS[name]
+                    task = bar.add_task(name, total=1.0)
+                    kwargs = {} if name in ("functions", "surfaces") else {"M0": m0}
+                    result = module.run(tmp, progress=lambda f, task=task: bar.update(task, completed=f), **kwargs)
+                    bar.update(task, completed=1.0)
+                    say(f"{name}: {what} -> {', '.join(result['files'])}")
+            table3 = (tmp / "table3.md").read_text() if "table3" in selected else None
+            write_report(tmp, carried=out)
+    finally:
+        _warmup.stop(warmup)
     if table3 is not None:
         say(table3)
     say(f"done in {time.perf_counter() - start:.1f} s; outputs in {out}")

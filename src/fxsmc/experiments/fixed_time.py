@@ -28,25 +28,42 @@ def _later_joint(b) -> np.ndarray:
     return np.where(b.settled, np.max(np.nan_to_num(b.settling_time, nan=np.inf), axis=1), np.nan)
 
 
-def run(out: Path, t_final: float = 6.0, dt: float = 1e-5, M0: str = "nominal", progress=None) -> dict:
+def _starts(norms: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """q(0), q̇(0) at ‖e(0)‖ = norms along DIRECTION, ė(0) = 0."""
     qd0, dqd0 = paper_reference().evaluate(0.0)[:2]
-    q0s = qd0 + NORMS[:, None] * DIRECTION
-    dq0s = np.repeat(dqd0[None, :], NORMS.size, axis=0)
+    return qd0 + norms[:, None] * DIRECTION, np.repeat(dqd0[None, :], norms.size, axis=0)
+
+
+def _batch(law, q0s, dq0s, t_final: float, dt: float):
+    return simulate_batch(TwoLinkArm.paper_true(), law, paper_reference(), q0s=q0s, dq0s=dq0s, t_final=t_final, dt=dt,
+                          integrator="rk4")
+
+
+def warm_ups(M0: str = "nominal", dt: float = 1e-5) -> list:
+    """Independent compile jobs of :func:`run` (:mod:`._warmup`), each its batches over a few
+    steps: the lane engine of FCFSMC and Fixed TSMC, then the generic batch of SFSMC and NFTSMC."""
+    def batches(names):
+        q0s, dq0s = _starts(NORMS[:1])
+        for name in names:
+            _batch(paper_controller(name, M0=M0), q0s, dq0s, 10 * dt, dt)
+    return [lambda: batches(LAWS[:2]), lambda: batches(LAWS[2:])]
+
+
+def run(out: Path, t_final: float = 6.0, dt: float = 1e-5, M0: str = "nominal", progress=None) -> dict:
+    q0s, dq0s = _starts(NORMS)
     bound = settling_time_bound(2, **{k: getattr(paper_controller("fcfsmc", M0=M0), k)
                                       for k in ("k", "K0", "K1", "K2", "r", "p", "q", "m1", "m2")})
     table = {}
     for j, name in enumerate(LAWS):
         law = paper_controller(name, M0=M0)
-        b = simulate_batch(TwoLinkArm.paper_true(), law, paper_reference(), q0s=q0s, dq0s=dq0s, t_final=t_final, dt=dt,
-                           integrator="rk4")
+        b = _batch(law, q0s, dq0s, t_final, dt)
         st, peak, status, message = _later_joint(b), b.peak_torque.copy(), b.status.copy(), b.message.copy()
         used = np.full(NORMS.size, dt)
         # at large ‖e(0)‖ the torques make the loop stiff and RK4 at dt can blow up where the law
         # does not: rerun those starts at dt / 10 and say which step each point used
         bad = np.flatnonzero(status == "diverged")
         if bad.size:
-            fine = simulate_batch(TwoLinkArm.paper_true(), law, paper_reference(), q0s=q0s[bad], dq0s=dq0s[bad],
-                                  t_final=t_final, dt=dt / 10, integrator="rk4")
+            fine = _batch(law, q0s[bad], dq0s[bad], t_final, dt / 10)
             st[bad], peak[bad], status[bad], message[bad] = _later_joint(fine), fine.peak_torque, fine.status, fine.message
             used[bad] = dt / 10
         table[name] = dict(settling_time=[None if np.isnan(v) else float(v) for v in st],

@@ -1,0 +1,81 @@
+"""Compile a reproduction's later kernels in a second process while the first experiments run.
+
+With an empty compiled cache, ``fxsmc reproduce`` spends most of its time in Numba, one kernel
+after another on one core. Kernels that do not call each other compile independently, and the
+disk cache is shared between processes (:mod:`fxsmc._jit`): a kernel that another process has
+compiled and saved is loaded, not compiled. So while the reproduction runs its experiments in
+order, a second process compiles the kernels of the later ones: an experiment module lists its
+independent compile jobs as ``warm_ups(M0)`` (its own runs over a few steps, so they compile
+exactly the specialisations that the experiment will call), and the second process runs every
+job of the selected experiments but the one the reproduction starts with itself.
+Nothing is shared but the cache: results are those of a single process, bit for bit (the same
+kernels, compiled the same way). A kernel the reproduction reaches before the second process
+has saved it is compiled by both (time lost on that core, nothing else).
+
+It starts only where it can help: at least two cores, and the loop (``run_fixed``) not yet in
+the cache for these sources. ``FXSMC_WARMUP=0`` turns it off.
+
+    python -m fxsmc.experiments._warmup --m0 nominal fixed-time:0 fixed-time:1
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+
+from . import EXPERIMENTS
+
+
+def _jobs(name: str, M0: str) -> list:
+    warm_ups = getattr(EXPERIMENTS[name][0], "warm_ups", None)
+    return warm_ups(M0) if warm_ups else []
+
+
+def plan(selected: list[str], M0: str) -> list[str]:
+    """The jobs ("experiment:index") the second process takes: every job of the selected
+    experiments in the command's order, but the first experiment's first (the reproduction
+    starts with it)."""
+    jobs = [f"{name}:{i}" for name in selected for i in range(len(_jobs(name, M0)))]
+    return jobs[1:] if jobs and jobs[0].startswith(f"{selected[0]}:") else jobs
+
+
+def cache_is_cold() -> bool:
+    from .._jit import is_cached
+    from ..simulation import _loop
+
+    return not is_cached(_loop.run_fixed)
+
+
+def start(selected: list[str], M0: str) -> subprocess.Popen | None:
+    """Start the second process for the selected experiments, or None where it would not help."""
+    if os.environ.get("FXSMC_WARMUP", "1") == "0" or (os.cpu_count() or 1) < 2 or not cache_is_cold():
+        return None
+    jobs = plan(selected, M0)
+    if not jobs:
+        return None
+    return subprocess.Popen([sys.executable, "-m", __name__, "--m0", M0, *jobs], stdin=subprocess.DEVNULL,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def stop(process: subprocess.Popen | None) -> None:
+    """End the second process: what it has saved stays in the cache; what it has not, the
+    reproduction compiled itself."""
+    if process is not None and process.poll() is None:
+        process.terminate()
+        process.wait()
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="compile the kernels of reproduction experiments into the cache")
+    parser.add_argument("--m0", default="nominal")
+    parser.add_argument("jobs", nargs="+", help="experiment:index of its warm_ups()")
+    args = parser.parse_args(argv)
+    for job in args.jobs:
+        name, index = job.rsplit(":", 1)
+        _jobs(name, args.m0)[int(index)]()
+
+
+if __name__ == "__main__":
+    main()
