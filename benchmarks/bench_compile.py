@@ -155,8 +155,10 @@ def command_times(experiments: list[str]) -> dict:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache, "FXSMC_WARMUP": warmup}
         with tempfile.TemporaryDirectory() as out:
             t = time.perf_counter()
-            subprocess.run([sys.executable, "-c", "from fxsmc.cli import app; app()", "reproduce", *experiments,
-                            "--out", str(Path(out) / "out")], env=env, check=True, stdout=subprocess.DEVNULL)
+            run = subprocess.run([sys.executable, "-c", "from fxsmc.cli import app; app()", "reproduce", *experiments,
+                                  "--out", str(Path(out) / "out")], env=env, capture_output=True, text=True)
+            if run.returncode != 0:
+                raise SystemExit(f"fxsmc reproduce failed ({run.returncode}):\n{run.stdout[-2000:]}{run.stderr[-2000:]}")
             return time.perf_counter() - t
 
     times = {}
