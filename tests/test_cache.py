@@ -123,3 +123,21 @@ def test_a_warm_up_job_compiles_what_its_experiment_then_only_loads(tmp_path):
               "print(compiled, _warmup.cache_is_cold())\n")
     out = subprocess.run([sys.executable, "-c", script], env=env, check=True, capture_output=True, text=True).stdout
     assert out.split() == ["[]", "False"]
+
+
+def test_the_reproduction_waits_for_the_jobs_of_the_experiment_it_starts(monkeypatch):
+    import io
+
+    from fxsmc.experiments import _warmup
+
+    w = _warmup.Warmup.__new__(_warmup.Warmup)
+    w.first, w.jobs, w.done = "functions", ["fixed-time:0", "fixed-time:1", "other:0"], set()
+    w.process = type("P", (), {"stdout": io.StringIO("done fixed-time:0\ndone fixed-time:1\ndone other:0\n")})()
+    w.before("functions")  # the first experiment: no wait
+    assert w.done == set()
+    w.before("fixed-time")  # reads until both of its jobs are reported, no further
+    assert w.done == {"fixed-time:0", "fixed-time:1"}
+    w.process.stdout = io.StringIO("")  # the second process ended without reporting: no wait
+    w.before("sampling")
+    w.before("other")
+    assert w.done == {"fixed-time:0", "fixed-time:1"}

@@ -48,13 +48,16 @@ def reproduce(
                     module, what = EXPERIMENTS[name]
                     task = bar.add_task(name, total=1.0)
                     kwargs = {} if name in ("functions", "surfaces") else {"M0": m0}
+                    if warmup:
+                        warmup.before(name)
                     result = module.run(tmp, progress=lambda f, task=task: bar.update(task, completed=f), **kwargs)
                     bar.update(task, completed=1.0)
                     say(f"{name}: {what} -> {', '.join(result['files'])}")
             table3 = (tmp / "table3.md").read_text() if "table3" in selected else None
             write_report(tmp, carried=out)
     finally:
-        _warmup.stop(warmup)
+        if warmup:
+            warmup.stop()
     if table3 is not None:
         say(table3)
     say(f"done in {time.perf_counter() - start:.1f} s; outputs in {out}")

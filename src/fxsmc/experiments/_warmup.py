@@ -9,8 +9,11 @@ independent compile jobs as ``warm_ups(M0)`` (its own runs over a few steps, so 
 exactly the specialisations that the experiment will call), and the second process runs every
 job of the selected experiments but the one the reproduction starts with itself.
 Nothing is shared but the cache: results are those of a single process, bit for bit (the same
-kernels, compiled the same way). A kernel the reproduction reaches before the second process
-has saved it is compiled by both (time lost on that core, nothing else).
+kernels, compiled the same way). Before a later experiment the reproduction waits until the
+second process has finished that experiment's jobs (it reports each on its standard output), so
+that no kernel is compiled by both: on a machine whose cores are all busy the two would share a
+core and a duplicate would cost its whole compile time (measured: a full ``fxsmc reproduce`` at
+load 5 on 2 cores, 190 s in one process, 335 s with both compiling the lanes).
 
 It starts only where it can help: at least two cores, and the loop (``run_fixed``) not yet in
 the cache for these sources. ``FXSMC_WARMUP=0`` turns it off.
@@ -48,23 +51,42 @@ def cache_is_cold() -> bool:
     return not is_cached(_loop.run_fixed)
 
 
-def start(selected: list[str], M0: str) -> subprocess.Popen | None:
+class Warmup:
+    """The second process and the jobs it has reported done."""
+
+    def __init__(self, selected: list[str], jobs: list[str], M0: str):
+        self.first = selected[0]
+        self.jobs = jobs
+        self.done: set[str] = set()
+        self.process = subprocess.Popen([sys.executable, "-m", __name__, "--m0", M0, *jobs], stdin=subprocess.DEVNULL,
+                                        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+
+    def before(self, name: str) -> None:
+        """Wait until the second process has done experiment ``name``'s jobs (or has ended);
+        not for the first experiment, which the reproduction compiles alongside it."""
+        if name == self.first:
+            return
+        wanted = {job for job in self.jobs if job.rsplit(":", 1)[0] == name}
+        while not wanted <= self.done:
+            line = self.process.stdout.readline()
+            if not line:  # ended (or failed: the reproduction compiles what is missing itself)
+                return
+            self.done.add(line.split()[-1])
+
+    def stop(self) -> None:
+        """End the second process: what it has saved stays in the cache."""
+        if self.process.poll() is None:
+            self.process.terminate()
+        self.process.wait()
+        self.process.stdout.close()
+
+
+def start(selected: list[str], M0: str) -> Warmup | None:
     """Start the second process for the selected experiments, or None where it would not help."""
     if os.environ.get("FXSMC_WARMUP", "1") == "0" or (os.cpu_count() or 1) < 2 or not cache_is_cold():
         return None
     jobs = plan(selected, M0)
-    if not jobs:
-        return None
-    return subprocess.Popen([sys.executable, "-m", __name__, "--m0", M0, *jobs], stdin=subprocess.DEVNULL,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-
-
-def stop(process: subprocess.Popen | None) -> None:
-    """End the second process: what it has saved stays in the cache; what it has not, the
-    reproduction compiled itself."""
-    if process is not None and process.poll() is None:
-        process.terminate()
-        process.wait()
+    return Warmup(selected, jobs, M0) if jobs else None
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -75,6 +97,7 @@ def main(argv: list[str] | None = None) -> None:
     for job in args.jobs:
         name, index = job.rsplit(":", 1)
         _jobs(name, args.m0)[int(index)]()
+        print(f"done {job}", flush=True)
 
 
 if __name__ == "__main__":
