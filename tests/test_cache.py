@@ -55,3 +55,89 @@ def test_the_stamp_covers_every_source_file_and_the_tool_versions(tmp_path, monk
 
     monkeypatch.setattr(numba, "__version__", numba.__version__ + ".other")  # nor does another Numba
     assert source_stamp(tmp_path) != added
+
+
+def test_a_kernel_called_with_constants_compiles_once_for_their_type(tmp_path, monkeypatch):
+    (tmp_path / "constants_module.py").write_text(
+        "from fxsmc._jit import kernel\n\n"
+        "@kernel\ndef callee(a, code):\n    return a + code\n\n"
+        "@kernel\ndef caller(a):\n    return callee(a, 1) + callee(a, 2) + callee(a, True)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import constants_module
+
+    assert constants_module.caller(1.0) == 7.0
+    # Numba alone compiles callee for Literal[int](1), Literal[int](2) and Literal[bool](True)
+    assert [str(s) for s in constants_module.callee.signatures] == ["(float64, int64)", "(float64, bool)"]
+
+
+def test_the_loop_is_compiled_once_for_single_runs_and_the_generic_batch():
+    """The generic batch engine calls run_fixed(..., 0, ...) from compiled code: the same one
+    signature of plain types as simulate's call from Python (it was one more, the whole loop
+    compiled again), and the same numbers."""
+    import numpy as np
+    from numba.core import types
+
+    from fxsmc import SFSMC, Sensor, TwoLinkArm, paper_reference, simulate, simulate_batch
+    from fxsmc.simulation import _loop
+
+    arm = TwoLinkArm.paper_true()
+    single = simulate(arm, SFSMC(), q0=[1.0, 1.5], t_final=2e-3, dt=1e-4, sensor=Sensor(noise_q=1e-6, seed=3))
+    batch = simulate_batch(arm, SFSMC(), paper_reference(), q0s=np.array([[1.0, 1.5], [1.1, 1.4]]), t_final=2e-3,
+                           dt=1e-4, sensor=Sensor(noise_q=1e-6, seed=3))
+    assert batch.status.tolist() == ["ok", "ok"] and single.status == "ok"
+    assert len(_loop.run_fixed.signatures) == 1, _loop.run_fixed.signatures
+    assert not any(isinstance(a, types.Literal) for a in _loop.run_fixed.signatures[0])
+    # the batch's run 0 is the single run (same start, same noise stream)
+    assert batch.mae[0] == single.metrics.mae and batch.torque_max[0].tolist() == single.metrics.torque_max
+
+
+def test_the_reproduction_warms_up_every_later_job_in_a_second_process(monkeypatch):
+    from fxsmc.experiments import _warmup
+
+    assert _warmup.plan(["fixed-time"], "nominal") == ["fixed-time:1"]  # the reproduction starts with job 0
+    assert _warmup.plan(["functions", "fixed-time"], "nominal") == ["fixed-time:0", "fixed-time:1"]
+    assert _warmup.plan(["table3", "sampling"], "nominal") == []
+    monkeypatch.setattr(_warmup, "cache_is_cold", lambda: False)
+    assert _warmup.start(["functions", "fixed-time"], "nominal") is None  # a warm cache: nothing to do
+    monkeypatch.setattr(_warmup, "cache_is_cold", lambda: True)
+    monkeypatch.setenv("FXSMC_WARMUP", "0")
+    assert _warmup.start(["functions", "fixed-time"], "nominal") is None
+
+
+def test_a_warm_up_job_compiles_what_its_experiment_then_only_loads(tmp_path):
+    """The second process's job (fixed-time's generic batches) fills an empty cache with exactly
+    the specialisations the experiment's own runs then call: they compile nothing."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path), "FXSMC_WARMUP": "1"}
+    subprocess.run([sys.executable, "-m", "fxsmc.experiments._warmup", "fixed-time:1"], env=env, check=True)
+    script = ("from numba.core import event\n"
+              "compiled = []\n"
+              "class L(event.Listener):\n"
+              "    def on_start(self, e): compiled.append(e.data['dispatcher'].py_func.__qualname__)\n"
+              "    def on_end(self, e): pass\n"
+              "from fxsmc.experiments import fixed_time as f, _warmup\n"
+              "from fxsmc.experiments._common import paper_controller\n"
+              "with event.install_listener('numba:compile', L()):\n"
+              "    for name in f.LAWS[2:]:\n"
+              "        b = f._batch(paper_controller(name), *f._starts(f.NORMS[:3]), 1e-3, 1e-5)\n"
+              "        assert b.status.tolist() == ['ok'] * 3\n"
+              "print(compiled, _warmup.cache_is_cold())\n")
+    out = subprocess.run([sys.executable, "-c", script], env=env, check=True, capture_output=True, text=True).stdout
+    assert out.split() == ["[]", "False"]
+
+
+def test_the_reproduction_waits_for_the_jobs_of_the_experiment_it_starts(monkeypatch):
+    import io
+
+    from fxsmc.experiments import _warmup
+
+    w = _warmup.Warmup.__new__(_warmup.Warmup)
+    w.first, w.jobs, w.done = "functions", ["fixed-time:0", "fixed-time:1", "other:0"], set()
+    w.process = type("P", (), {"stdout": io.StringIO("done fixed-time:0\ndone fixed-time:1\ndone other:0\n")})()
+    w.before("functions")  # the first experiment: no wait
+    assert w.done == set()
+    w.before("fixed-time")  # reads until both of its jobs are reported, no further
+    assert w.done == {"fixed-time:0", "fixed-time:1"}
+    w.process.stdout = io.StringIO("")  # the second process ended without reporting: no wait
+    w.before("sampling")
+    w.before("other")
+    assert w.done == {"fixed-time:0", "fixed-time:1"}
