@@ -3,6 +3,7 @@ Numba) against Pinocchio at 1e-10, against the generic kernels (friction, which 
 not), in the compiled closed loop and in a batch over payloads, and their disk cache."""
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -139,11 +140,52 @@ def test_structure_folds_kinematics_and_reads_inertia():
     heavier[sk.H_GRAVITY + 2] = -9.8
     assert sk.structure_hash(heavier) != key
     # and the generated code has no zero products: every operand of a product is a name or a
-    # number other than 0, 1, -1
-    graph = sk.KERNELS["forward"][1](sk.Arm(panda.params(), inertia_from_par=True))
-    for _, op, args in graph.live():
-        if op == "*":
-            assert all(isinstance(a, str) or a not in (0.0, 1.0, -1.0) for a in args)
+    # number other than 0, 1, -1 (nor within 1e-14 of one: the quarter turns' cos(π/2) = 6e-17),
+    # and no negation feeds an operation (its sign is carried into a subtraction or a constant)
+    for kernel in ("forward", "inverse", "terms", "model_terms"):
+        live = sk.KERNELS[kernel][1](sk.Arm(panda.params(), inertia_from_par=True)).live()
+        negations = {name for name, op, _ in live if op == "neg"}
+        for _, op, args in live:
+            if op == "*":
+                assert all(isinstance(a, str) or min(abs(a), abs(abs(a) - 1.0)) > 1e-14 for a in args)
+            if op in ("*", "+", "-", "/"):
+                assert not negations.intersection(a for a in args if isinstance(a, str))
+
+
+def test_printed_order_is_the_graph_rescheduled():
+    """Graph.scheduled: the live nodes, each once, every operand computed before its use."""
+    graph = sk.KERNELS["forward"][1](sk.Arm(RobotArm.example("panda").params(), inertia_from_par=True))
+    order, live = graph.scheduled(), graph.live()
+    assert sorted(order) == sorted(live) and order != live
+    done = set()
+    for name, _, args in order:
+        assert all(a in done for a in args if isinstance(a, str) and re.fullmatch(r"t\d+", a))
+        done.add(name)
+
+
+def test_quarter_turns_are_read_as_exact_permutations():
+    """exact_rotation: the Panda's rpy = ±π/2 placements become signed permutations (entries
+    exactly 0, ±1, within 1e-14 of the packed ones); any other rotation is kept as packed."""
+    from fxsmc.plants.straight_line import exact_rotation
+
+    panda = RobotArm.example("panda")
+    par = panda.params()
+    quarter = 0
+    for j in range(panda.n):
+        b = sk.HEADER_SIZE + j * sk.JOINT_STRIDE + sk.J_ROT
+        R = [float(x) for x in par[b:b + 9]]
+        snapped = exact_rotation(R)
+        assert max(abs(x - y) for x, y in zip(R, snapped)) <= 1e-14
+        assert set(snapped) <= {0.0, 1.0, -1.0}
+        quarter += snapped != R
+    assert quarter == 6  # every joint but the first has a quarter turn about x
+    c, s = np.cos(0.3), np.sin(0.3)
+    turn = [1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c]
+    assert exact_rotation(turn) == turn
+    nearly = [1.0, 0.0, 0.0, 0.0, 1e-12, -1.0, 0.0, 1.0, 1e-12]  # beyond the tolerance: as packed
+    assert exact_rotation(nearly) == nearly
+    shear = [1.0, 1e-15, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0]  # snapped, not a permutation: as packed
+    assert exact_rotation(shear) == shear
 
 
 @needs_cc

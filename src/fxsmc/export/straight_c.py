@@ -27,7 +27,7 @@ def c_body(graph: Graph, t: Target, real: str, functions: dict[str, str], target
     pivots returns 0 unless every one is > 0, else 1."""
     target = target or (lambda key: key[0] + "".join(f"[{i}]" for i in key[1:]))
     lines = []
-    for name, op, args in graph.live():
+    for name, op, args in graph.scheduled():
         if op == "neg":
             expr = f"-{_ref(t, args[0])}"
         elif op in ("*", "+", "-", "/"):

@@ -64,7 +64,7 @@ def python_body(graph, indent: str = "    ") -> list[str]:
     """The statements of a graph in Python: one assignment per live node, then the outputs
     (``M[i, j] = ...``); a graph with pivots returns False unless every one is > 0."""
     lines = []
-    for name, op, args in graph.live():
+    for name, op, args in graph.scheduled():
         if op == "neg":
             expr = f"-{_ref(args[0])}"
         elif op in ("*", "+", "-", "/"):

@@ -9,12 +9,23 @@ operation on two numbers is done in Python (in double); only the rest becomes a 
 graph, one operation each, in the kernels' order of evaluation. The parent table, the joint
 types, axes and placements disappear into the code.
 
-Only exact identities are folded: x·0 = 0, x·1 = x, x·(-1) = -x, x + 0 = x, 0 - x = -x. They
+Only exact identities are folded: x·0 = 0, x·1 = x, x·(-1) = -x, x + 0 = x, 0 - x = -x, and
+signs are carried instead of computed (a + (-b) = a - b, a - (-b) = a + b, (-a)·b = -(a·b),
+(-a)·c = a·(-c), -(-a) = a: IEEE rounding is symmetric in the sign, so these are exact too). They
 change no result but the sign of a zero, so double results agree with the generic kernels to
 rounding. An operation met twice on the same operands (a·b and b·a included: IEEE products and
-sums commute exactly) is one node. A joint axis (0, 0, 1) or a placement rotation with exact zeros and ones, which URDF
-arms mostly have, removes most of the arithmetic; a compiler may not do this itself (x·0 is not 0
-when x is infinite or NaN). Nodes that no output uses are dropped by the printers.
+sums commute exactly) is one node. A joint axis (0, 0, 1) or a placement rotation with exact zeros
+and ones, which URDF arms mostly have, removes most of the arithmetic; a compiler may not do this
+itself (x·0 is not 0 when x is infinite or NaN). Nodes that no output uses are dropped by the
+printers.
+
+Two departures from the generic kernels' operations, each moving results by rounding only: a
+placement rotation within 1e-14 of a signed permutation is read as that permutation
+(:func:`exact_rotation`: a URDF's quarter turns), and the ABA divides once per joint (1/D_i,
+then products) where the generic kernel divides U_i, u_i and the pivot's quotient by D_i.
+Measured on the uncertain Panda against the generic kernels, relative to each output's largest
+entry: ABA 1.4e-15, RNEA 4.3e-15, M 5.1e-16, C q̇ 2.4e-15, G 1.1e-15 (before: 4.5e-16 and 0 for
+ABA and RNEA).
 
 :class:`Arm` reads the model either wholly as constants (the exported C of one robot) or with its
 inertial parameters (masses, centres of mass, inertias, armature, friction) as names ``par[k]``
@@ -46,6 +57,7 @@ class Graph:
         self.outputs: list[tuple[tuple, object]] = []
         self.checks: list[object] = []  # values that must be > 0 (ABA's pivots)
         self._seen: dict[tuple, str] = {}  # (op, args) -> node: common subexpressions once
+        self._negated: dict[str, object] = {}  # node -x -> x: signs are carried, not computed
 
     def _node(self, op: str, *args) -> str:
         if op in ("*", "+"):  # exactly commutative in IEEE arithmetic: one order, so that CSE sees a·b = b·a
@@ -56,7 +68,14 @@ class Graph:
         name = f"t{len(self.nodes)}"
         self.nodes.append((name, op, args))
         self._seen[(op, args)] = name
+        if op == "neg":
+            self._negated[name] = args[0]
         return name
+
+    def _plain(self, a):
+        """(x, True) where ``a`` is the node -x, else (a, False)."""
+        inner = self._negated.get(a) if isinstance(a, str) else None
+        return (a, False) if inner is None else (inner, True)
 
     def out(self, target: tuple, a) -> None:
         self.outputs.append((target, a))
@@ -77,7 +96,13 @@ class Graph:
             return self.neg(b)
         if b == -1.0:
             return self.neg(a)
-        return self._node("*", a, b)
+        (a, na), (b, nb) = self._plain(a), self._plain(b)
+        if na != nb and isinstance(a, float):  # (-x)·c = x·(-c)
+            return self.mul(-a, b)
+        if na != nb and isinstance(b, float):
+            return self.mul(a, -b)
+        product = self.mul(a, b) if na or nb else self._node("*", a, b)
+        return self.neg(product) if na != nb else product
 
     def add(self, a, b):
         if isinstance(a, float) and isinstance(b, float):
@@ -86,6 +111,11 @@ class Graph:
             return b
         if b == 0.0:
             return a
+        (pa, na), (pb, nb) = self._plain(a), self._plain(b)
+        if nb:  # a + (-y) = a - y
+            return self.sub(a, pb)
+        if na:  # (-x) + b = b - x
+            return self.sub(b, pa)
         return self._node("+", a, b)
 
     def sub(self, a, b):
@@ -95,6 +125,11 @@ class Graph:
             return a
         if a == 0.0:
             return self.neg(b)
+        (pa, na), (pb, nb) = self._plain(a), self._plain(b)
+        if nb:  # a - (-y) = a + y
+            return self.add(a, pb)
+        if na:  # (-x) - b = -(x + b)
+            return self.neg(self.add(pa, b))
         return self._node("-", a, b)
 
     def div(self, a, b):
@@ -104,11 +139,18 @@ class Graph:
             return a
         if a == 0.0 and isinstance(b, float):
             return 0.0
+        (pa, na), (pb, nb) = self._plain(a), self._plain(b)
+        if na or nb:  # (-x)/y = x/(-y) = -(x/y)
+            quotient = self.div(pa, pb)
+            return self.neg(quotient) if na != nb else quotient
         return self._node("/", a, b)
 
     def neg(self, a):
         if isinstance(a, float):
             return -a
+        inner, negated = self._plain(a)
+        if negated:  # -(-x) = x
+            return inner
         return self._node("neg", a)
 
     def call(self, fn: str, a) -> str:
@@ -136,6 +178,33 @@ class Graph:
     def size(self) -> int:
         return len(self.live())
 
+    def scheduled(self) -> list[tuple[str, str, tuple]]:
+        """The live nodes in an as-late-as-possible order: a node that only outputs or checks use
+        has level (its index, 0); any other sits one level before the earliest of its users
+        (the least first entry, then the deepest level); nodes are printed by (index, level
+        from the end), ties in reverse order of evaluation. The passes compute, say, every
+        body's spatial inertia and bias force in the first pass and use them in the second:
+        printed in that order the values stay live across the passes and the compiler spills
+        them (x86 compilers keep the source's order of independent statements); by levels, the
+        operations that a use needs come together just before it, independent ones side by side.
+        The same operations and results; measured on the Panda's ABA: about 5 % faster."""
+        live = self.live()
+        users: dict[str, list[str]] = {name: [] for name, _, _ in live}
+        for name, _, args in live:
+            for a in args:
+                if isinstance(a, str) and a in users:
+                    users[a].append(name)
+        level: dict[str, tuple[int, int]] = {}  # (anchor index, -depth): smaller is earlier
+        for index in range(len(live) - 1, -1, -1):
+            name = live[index][0]
+            if users[name]:
+                anchor, depth = min(level[u] for u in users[name])
+                level[name] = (anchor, depth - 1)
+            else:
+                level[name] = (index, 0)
+        order = sorted(range(len(live)), key=lambda k: (*level[live[k][0]], -k))
+        return [live[k] for k in order]
+
     # --- 3-vectors (spatial.py's helpers) ----------------------------------------------------
     def cross(self, a, b):
         return (self.sub(self.mul(a[1], b[2]), self.mul(a[2], b[1])),
@@ -157,6 +226,34 @@ class Graph:
         return self.sum(self.mul(a[0], b[0]), self.mul(a[1], b[1]), self.mul(a[2], b[2]))
 
 
+#: how far a placement's rotation entry may be from 0 or ±1 to be read as exactly that (about 45
+#: units in the last place of 1: a rotation by rpy angles of ±π/2 composed in double leaves
+#: entries of 6e-17-2.2e-16 where the exact rotation has zeros)
+EXACT_ROTATION_TOL = 1e-14
+
+
+def exact_rotation(R: list[float]) -> list[float]:
+    """``R`` with every entry within :data:`EXACT_ROTATION_TOL` of 0, 1 or -1 made exactly that,
+    where the result is a signed permutation (one ±1 per row and column: exactly orthonormal);
+    else ``R`` unchanged.
+
+    A URDF's quarter turns (the Panda's rpy = ±π/2, double's nearest to π/2) reach the packed model
+    as cos(π/2) = 6.1e-17 and its products, not 0, and every such entry is a product and a sum
+    per use in every pass. The snapped matrix is the exact rotation by the quarter turns the URDF
+    means; it differs from the packed one by at most 1e-14 per entry, so every output moves by at
+    most about that much relative to its own scale (measured on the Panda: a few 1e-15, see the
+    module's docstring), far inside the 1e-10 of the tests against Pinocchio. The generic kernels
+    keep the packed values."""
+    snapped = []
+    for x in R:
+        near = float(round(x))
+        snapped.append(near if near in (-1.0, 0.0, 1.0) and abs(x - near) <= EXACT_ROTATION_TOL else x)
+    rows = [snapped[3 * r:3 * r + 3] for r in range(3)]
+    cols = [snapped[c::3] for c in range(3)]
+    signed_permutation = all(sorted(abs(x) for x in line) == [0.0, 0.0, 1.0] for line in rows + cols)
+    return snapped if signed_permutation else list(R)
+
+
 class Arm:
     """The packed model, per joint: constants, or (``inertia_from_par``) the inertial blocks as
     names ``par[k]`` of the packed record."""
@@ -168,7 +265,7 @@ class Arm:
         self.parent = [int(block_view(par, "parent", j)[0]) for j in range(n)]
         self.revolute = [block_view(par, "type", j)[0] == REVOLUTE for j in range(n)]
         self.axis = [f("axis", j) for j in range(n)]
-        self.rot = [f("rotation", j) for j in range(n)]
+        self.rot = [exact_rotation(f("rotation", j)) for j in range(n)]
         self.trans = [f("translation", j) for j in range(n)]
         self.gravity = [float(v) for v in block_view(par, "gravity")]
         if inertia_from_par:
@@ -200,9 +297,15 @@ def placements(c: Graph, arm: Arm):
             co, si = c.call("cos", f"q[{i}]"), c.call("sin", f"q[{i}]")
             t = c.sub(1.0, co)
             m = c.mul
-            J = (c.add(m(m(t, ax), ax), co), c.sub(m(m(t, ax), ay), m(si, az)), c.add(m(m(t, ax), az), m(si, ay)),
+            J = [c.add(m(m(t, ax), ax), co), c.sub(m(m(t, ax), ay), m(si, az)), c.add(m(m(t, ax), az), m(si, ay)),
                  c.add(m(m(t, ax), ay), m(si, az)), c.add(m(m(t, ay), ay), co), c.sub(m(m(t, ay), az), m(si, ax)),
-                 c.sub(m(m(t, ax), az), m(si, ay)), c.add(m(m(t, ay), az), m(si, ax)), c.add(m(m(t, az), az), co))
+                 c.sub(m(m(t, ax), az), m(si, ay)), c.add(m(m(t, ay), az), m(si, ax)), c.add(m(m(t, az), az), co)]
+            if sorted(map(abs, (ax, ay, az))) == [0.0, 0.0, 1.0]:
+                # about a coordinate axis k: J[k][k] = (1 - cos q) + cos q is 1 within an ulp and
+                # exactly 1 in the rotation it stands for; taken as 1, the axis row and column of
+                # every product with J are picks (the generic kernel keeps the sum)
+                k = [abs(ax), abs(ay), abs(az)].index(1.0)
+                J[4 * k] = 1.0
             R = [c.sum(m(P[3 * row], J[col]), m(P[3 * row + 1], J[3 + col]), m(P[3 * row + 2], J[6 + col]))
                  for row in range(3) for col in range(3)]
             X.append(R + list(arm.trans[i]))
@@ -388,12 +491,77 @@ def _spatial_inertia(c: Graph, arm: Arm, i: int):
             c.neg(hy), hx, z, I[6], I[7], I[8]]
 
 
-def _articulated_to_parent(c: Graph, X, Ia):
+def joint_turn(c: Graph, arm: Arm, i: int):
+    """(k, cos q_i, ±sin q_i) for a revolute joint about the coordinate axis ±e_k (its rotation
+    J(q) is a turn in the plane of the two other axes), else None."""
+    axis = arm.axis[i]
+    if not arm.revolute[i] or sorted(map(abs, axis)) != [0.0, 0.0, 1.0]:
+        return None
+    k = [abs(a) for a in axis].index(1.0)
+    si = c.call("sin", f"q[{i}]")
+    return k, c.call("cos", f"q[{i}]"), si if axis[k] > 0.0 else c.neg(si)
+
+
+def _turn_block(c: Graph, A, turn, double, symmetric: bool):
+    """J A J^T for a 3 x 3 block A (row-major) and J the turn ``turn`` = (k, c, s) about e_k:
+    row and column k are rotated as vectors, the plane's 2 x 2 block by the double angle
+    (C2, S2) = ``double``: with m, h the half sum and difference of its diagonal and σ, δ of its
+    off-diagonal, J2 A2 J2^T = [[m + h C2 - σ S2, h S2 + σ C2 + δ], [h S2 + σ C2 - δ, m - h C2 + σ S2]]
+    (c² + s² = 1 used: exact for the rotation, within rounding for the computed c, s). 19
+    operations for a symmetric block (upper triangle, mirrored) against 33 by two products with
+    the sparse J, 31 against 36 for the general one."""
+    k, co, si = turn
+    C2, S2 = double
+    i, j = (k + 1) % 3, (k + 2) % 3
+    at = lambda r, q: A[3 * r + q]  # noqa: E731
+    out = [None] * 9
+    out[4 * k] = at(k, k)
+    # column k: J (A_ik, A_jk); row k: (A_ki, A_kj) J^T
+    out[3 * i + k] = c.sub(c.mul(co, at(i, k)), c.mul(si, at(j, k)))
+    out[3 * j + k] = c.add(c.mul(si, at(i, k)), c.mul(co, at(j, k)))
+    if symmetric:
+        out[3 * k + i], out[3 * k + j] = out[3 * i + k], out[3 * j + k]
+    else:
+        out[3 * k + i] = c.sub(c.mul(co, at(k, i)), c.mul(si, at(k, j)))
+        out[3 * k + j] = c.add(c.mul(si, at(k, i)), c.mul(co, at(k, j)))
+    a, b, p, d = at(i, i), at(i, j), at(j, i), at(j, j)
+    m, h = c.mul(0.5, c.add(a, d)), c.mul(0.5, c.sub(a, d))
+    sigma = b if symmetric else c.mul(0.5, c.add(b, p))
+    hc, hs, sc, ss = c.mul(h, C2), c.mul(h, S2), c.mul(sigma, C2), c.mul(sigma, S2)
+    out[4 * i] = c.sub(c.add(m, hc), ss)
+    out[4 * j] = c.add(c.sub(m, hc), ss)
+    off = c.add(hs, sc)
+    if symmetric:
+        out[3 * i + j] = out[3 * j + i] = off
+    else:
+        delta = c.mul(0.5, c.sub(b, p))
+        out[3 * i + j], out[3 * j + i] = c.add(off, delta), c.sub(off, delta)
+    return out
+
+
+def _articulated_to_parent(c: Graph, X, Ia, turn=None, P=None):
     """^iX_λ^T I^a ^iX_λ for a child-frame symmetric 6 x 6 [[A, B], [B^T, C]]
     (spatial._add_articulated_to_parent): rotate each block (R · R^T), then shift by P = [p]x:
     A' = A, B' = B - A P, C' = C + P B - B^T P - P A P. A', C' (and P A P) are symmetric: their
-    upper triangles are computed and mirrored."""
+    upper triangles are computed and mirrored. For a joint about a coordinate axis (``turn``,
+    :func:`joint_turn`) with R = P J(q), ``P`` the placement's constant rotation, each block is
+    turned by J first (:func:`_turn_block`), then rotated by P (a signed permutation for a URDF's
+    quarter turns: no arithmetic)."""
     R, (px, py, pz) = X[:9], X[9:]
+    if turn is not None:
+        co, si = turn[1], turn[2]
+        double = (c.sub(c.mul(co, co), c.mul(si, si)), c.mul(2.0, c.mul(co, si)))
+        blocks = {(r0, c0): _turn_block(c, [Ia[6 * (r0 + r) + c0 + k] for r in range(3) for k in range(3)], turn, double,
+                                        r0 == c0)
+                  for r0, c0 in ((0, 0), (0, 3), (3, 3))}
+        Ia = [None] * 36
+        for (r0, c0), B in blocks.items():
+            for r in range(3):
+                for k in range(3):
+                    Ia[6 * (r0 + r) + c0 + k] = B[3 * r + k]
+                    if r0 != c0:
+                        Ia[6 * (c0 + k) + r0 + r] = B[3 * r + k]
+        R = P
 
     def block(r0, c0, symmetric):
         T = [c.sum(*(c.mul(R[3 * r + l], Ia[6 * (r0 + l) + c0 + k]) for l in range(3))) for r in range(3) for k in range(3)]
@@ -446,26 +614,28 @@ def aba(c: Graph, arm: Arm, X):
         Cb.append(bias)
         P.append(list(_bias_force(c, arm, i, v)))
         IA.append(_spatial_inertia(c, arm, i))
-    U, D, u = [None] * n, [None] * n, [None] * n
+    U, D, D_inv, u = [None] * n, [None] * n, [None] * n, [None] * n
     for i in range(n - 1, -1, -1):  # pass 2: articulated inertias and bias forces, leaves to root
         col = 3 if arm.revolute[i] else 0
         Ia, a = IA[i], arm.axis[i]
         U[i] = [c.dot3(Ia[6 * r + col: 6 * r + col + 3], a) for r in range(6)]
         D[i] = c.add(c.dot3(a, U[i][col:col + 3]), arm.armature[i])
         c.require_positive(D[i])
+        D_inv[i] = c.div(1.0, D[i])  # one division per joint; U/D, u/D and q̈ multiply by it
         u[i] = c.sub(c.sub(f"f[{i}]", friction(c, arm, i)), c.dot3(a, P[i][col:col + 3]))
         p = arm.parent[i]
         if p >= 0:
-            Ur = [c.div(U[i][r], D[i]) for r in range(6)]
+            Ur = [c.mul(U[i][r], D_inv[i]) for r in range(6)]
             Ia = list(Ia)  # I^a = I^A - U U^T / D, symmetric: the upper triangle, mirrored
             for r in range(6):
                 for k in range(r, 6):
                     Ia[6 * r + k] = Ia[6 * k + r] = c.sub(Ia[6 * r + k], c.mul(Ur[r], U[i][k]))
-            uD = c.div(u[i], D[i])
+            uD = c.mul(u[i], D_inv[i])
             pa = [c.sum(c.add(P[i][r], c.mul(U[i][r], uD)), *(c.mul(Ia[6 * r + k], Cb[i][k]) for k in range(6)))
                   for r in range(6)]
             P[p] = [c.add(x, y) for x, y in zip(P[p], force_to_parent(c, X[i], pa))]
-            IA[p] = [c.add(x, y) for x, y in zip(IA[p], _articulated_to_parent(c, X[i], Ia))]
+            IA[p] = [c.add(x, y) for x, y in zip(IA[p], _articulated_to_parent(c, X[i], Ia, joint_turn(c, arm, i),
+                                                                                  arm.rot[i]))]
     A, ddq = [], [None] * n
     base = tuple(-g for g in arm.gravity) + (0.0,) * 3
     for i in range(n):  # pass 3: accelerations, root to leaves
@@ -473,7 +643,7 @@ def aba(c: Graph, arm: Arm, X):
         a = motion_to_child(c, X[i], base if p < 0 else A[p])
         a = tuple(c.add(x, y) for x, y in zip(a, Cb[i]))
         ua = c.sum(*(c.mul(U[i][r], a[r]) for r in range(6)))
-        ddq[i] = c.div(c.sub(u[i], ua), D[i])
+        ddq[i] = c.mul(c.sub(u[i], ua), D_inv[i])
         A.append(tuple(c.add(x, y) for x, y in zip(a, _subspace(c, arm, i, ddq[i]))))
     return ddq
 
