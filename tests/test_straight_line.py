@@ -189,6 +189,20 @@ def test_quarter_turns_are_read_as_exact_permutations():
 
 
 @needs_cc
+def test_c_kernels_without_the_vector_library(tmp_path, monkeypatch):
+    """The C backend's cos and sin by libm, joint by joint (a host without libmvec or AVX2): the
+    same agreement with Pinocchio, and no vector call in the library."""
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(sk, "_LOADED", {})
+    monkeypatch.setattr(sk, "_C_ATTEMPTS", sk._C_ATTEMPTS[1:])
+    robot = RobotArm.example("panda", **UNCERTAIN)
+    kernels = sk.straight_kernels(robot.params(), "c")
+    check_against_pinocchio(robot, kernels, count=5)
+    (lib,) = (tmp_path / "fxsmc_straight").glob("*.so")
+    assert b"_ZGVdN4v_" not in lib.read_bytes()  # glibc's vector cos and sin are not linked
+
+
+@needs_cc
 def test_generated_files_are_cached_by_structure(tmp_path, monkeypatch):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(sk, "_LOADED", {})

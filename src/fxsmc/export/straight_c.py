@@ -21,14 +21,18 @@ def _ref(t: Target, a) -> str:
     return a
 
 
-def c_body(graph: Graph, t: Target, real: str, functions: dict[str, str], target=None) -> str:
+def c_body(graph: Graph, t: Target, real: str, functions: dict[str, str], target=None, given=None) -> str:
     """The statements of ``graph`` in C: a ``const real`` per live node, then the outputs
     (``target(("M", i, j))`` gives an output's lvalue; by default ``M[i][j]``); a graph with
-    pivots returns 0 unless every one is > 0, else 1."""
+    pivots returns 0 unless every one is > 0, else 1. ``given`` maps a call ``(function, args)``
+    to the C of a value the caller computes beforehand (the simulator's cos and sin of the joints)."""
     target = target or (lambda key: key[0] + "".join(f"[{i}]" for i in key[1:]))
+    given = given or {}
     lines = []
     for name, op, args in graph.scheduled():
-        if op == "neg":
+        if (op, args) in given:
+            expr = given[op, args]
+        elif op == "neg":
             expr = f"-{_ref(t, args[0])}"
         elif op in ("*", "+", "-", "/"):
             expr = f"{_ref(t, args[0])} {op} {_ref(t, args[1])}"

@@ -125,7 +125,7 @@ def folded_entries(par) -> np.ndarray:
 #: another compiler makes every cached kernel stale
 @functools.cache
 def _generator_stamp() -> str:
-    return hashlib.sha256(f"{PACKAGE_STAMP} {c_compiler() or ''} {' '.join(C_FLAGS)} {_host_cpu()}".encode()).hexdigest()
+    return hashlib.sha256(f"{PACKAGE_STAMP} {c_compiler() or ''} {_C_ATTEMPTS} {_host_cpu()}".encode()).hexdigest()
 
 
 #: the C backend's flags: the host's instruction set (AVX's three-operand encodings made the
@@ -133,6 +133,10 @@ def _generator_stamp() -> str:
 #: no contraction into fused multiply-adds (results stay those of the generic kernels' IEEE
 #: operations, to rounding); without -march=native where the compiler refuses it
 C_FLAGS = ("-O2", "-march=native", "-ffp-contract=off")
+#: (flags, libraries) tried in order: with glibc's vector cos and sin (fx_sincos), without them,
+#: without -march=native
+_C_ATTEMPTS = ((C_FLAGS + ("-DFXSMC_LIBMVEC",), ("-lmvec", "-lm")), (C_FLAGS, ("-lm",)),
+               (tuple(f for f in C_FLAGS if not f.startswith("-march")), ("-lm",)))
 
 
 @functools.cache
@@ -157,12 +161,36 @@ def cache_folder() -> Path:
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "fxsmc" / "straight"
 
 
-#: the C kernels' helper and signatures (flat arrays; M row-major)
+#: the C kernels' helpers and signatures (flat arrays; M row-major). FX_SINCOS4 (_c_sincos): the
+#: joints' cos and sin, four at a time by glibc's vector math library where the compiler targets AVX2 and
+#: libmvec links (FXSMC_LIBMVEC: at most 4 units in the last place, documented by glibc, against
+#: libm's correctly rounded-ish cos and sin, so results move by rounding only; measured: the
+#: Panda's run 5 % faster; the AVX-512 eight-lane versions were slower), else libm one by one
 _C_PRELUDE = """#include <math.h>
 /* tau_f = fv dq + fc tanh(dq / eps) (rigid_body._friction), the tanh skipped where fc = 0 */
 static inline double fx_friction(double dq, double fv, double fc, double eps)
 { return fv * dq + (fc != 0.0 ? fc * tanh(dq / eps) : 0.0); }
+#if defined(FXSMC_LIBMVEC) && defined(__AVX2__)
+#include <immintrin.h>
+__m256d _ZGVdN4v_cos(__m256d);
+__m256d _ZGVdN4v_sin(__m256d);
+#define FX_SINCOS4(v, s, c) (_mm256_storeu_pd((c), _ZGVdN4v_cos(v)), _mm256_storeu_pd((s), _ZGVdN4v_sin(v)))
+#endif
 """
+
+
+def _c_sincos(n: int) -> str:
+    """The C that fills ``fx_s``, ``fx_c`` with sin q_i, cos q_i of the n joints: whole vectors of
+    four loaded from q, the last one set lane by lane (a loop over lanes through a buffer measured
+    20 % slower for the Panda's ABA), or libm's, joint by joint."""
+    size = 4 * -(-n // 4)
+    lines = [f"    double fx_s[{size}], fx_c[{size}];", "#if defined(FXSMC_LIBMVEC) && defined(__AVX2__)"]
+    for i in range(0, n, 4):
+        lanes = [f"q[{i + k}]" if i + k < n else "0.0" for k in range(4)]
+        v = f"_mm256_loadu_pd(q + {i})" if i + 4 <= n else f"_mm256_set_pd({', '.join(reversed(lanes))})"
+        lines.append(f"    FX_SINCOS4({v}, fx_s + {i}, fx_c + {i});")
+    lines += ["#else"] + [f"    fx_s[{i}] = sin(q[{i}]), fx_c[{i}] = cos(q[{i}]);" for i in range(n)] + ["#endif"]
+    return "\n".join(lines) + "\n"
 _C_KERNELS = {
     "terms": "void {p}_terms(const double *par, const double *q, const double *dq, double *M, double *cq, double *g)",
     "forward": "int {p}_forward(const double *par, const double *q, const double *dq, const double *f, double *ddq)",
@@ -182,12 +210,16 @@ def c_source(par, prefix: str = "robot") -> tuple[str, int]:
     n = arm.n
     flat = lambda key: f"M[{key[1] * n + key[2]}]" if key[0] == "M" else f"{key[0]}[{key[1]}]"  # noqa: E731
     functions = {"cos": "cos", "sin": "sin", "tanh": "tanh", "friction": "fx_friction"}
+    # every cos(q[i]) and sin(q[i]) from one fx_sincos of the joints at the top of the kernel
+    trig = {(fn, (f"q[{i}]",)): f"fx_{fn[0]}[{i}]" for fn in ("cos", "sin") for i in range(n)}
+    head = _c_sincos(n)
     parts, nodes = [_C_PRELUDE], 0
     for name, (_, make) in KERNELS.items():
         graph = make(arm)
         nodes += graph.size()
-        parts.append(_C_KERNELS[name].format(p=prefix) + "\n{\n" + c_body(graph, Target("double"), "double", functions, flat)
-                     + "\n}\n")
+        body = c_body(graph, Target("double"), "double", functions, flat, trig)
+        parts.append(_C_KERNELS[name].format(p=prefix) + "\n{\n" + (head if "fx_" in body.replace("fx_friction", "") else "")
+                     + body + "\n}\n")
     return "\n".join(parts), nodes
 
 
@@ -287,8 +319,8 @@ def _c_library(key: str, par):
         source = folder / f"robot_{key}.c"
         _write_whole(source, text)
         tmp = _temporary(lib)
-        for flags in (C_FLAGS, tuple(f for f in C_FLAGS if not f.startswith("-march"))):
-            done = subprocess.run([c_compiler(), *flags, "-fPIC", "-shared", "-o", str(tmp), str(source), "-lm"],
+        for flags, libs in _C_ATTEMPTS:
+            done = subprocess.run([c_compiler(), *flags, "-fPIC", "-shared", "-o", str(tmp), str(source), *libs],
                                   capture_output=True, text=True)
             if done.returncode == 0:
                 break

@@ -19,13 +19,17 @@ and ones, which URDF arms mostly have, removes most of the arithmetic; a compile
 itself (x·0 is not 0 when x is infinite or NaN). Nodes that no output uses are dropped by the
 printers.
 
-Two departures from the generic kernels' operations, each moving results by rounding only: a
+Departures from the generic kernels' operations, each moving results by rounding only: a
 placement rotation within 1e-14 of a signed permutation is read as that permutation
-(:func:`exact_rotation`: a URDF's quarter turns), and the ABA divides once per joint (1/D_i,
-then products) where the generic kernel divides U_i, u_i and the pivot's quotient by D_i.
-Measured on the uncertain Panda against the generic kernels, relative to each output's largest
-entry: ABA 1.4e-15, RNEA 4.3e-15, M 5.1e-16, C q̇ 2.4e-15, G 1.1e-15 (before: 4.5e-16 and 0 for
-ABA and RNEA).
+(:func:`exact_rotation`: a URDF's quarter turns); a revolute joint about a coordinate axis has
+J[k][k] = 1 (not (1 - cos q) + cos q) and its articulated inertia turned by the double angle
+(:func:`_turn_block`, which uses cos² + sin² = 1); the ABA divides once per joint (1/D_i, then
+products) where the generic kernel divides U_i, u_i and the pivot's quotient by D_i. The
+simulator's C takes the joints' cos and sin from glibc's vector library where it links
+(:mod:`fxsmc.plants.straight_kernels`, at most 4 ulp). Measured on the uncertain Panda against
+the generic kernels over 200 random states, relative to each output's largest entry: ABA
+1.4e-15, RNEA 7.3e-15, M 8.6e-16, C q̇ 3.4e-15, G 1.2e-15 (before these: 4.5e-16 and 0 for ABA
+and RNEA); Pinocchio is met at 1e-10, as before.
 
 :class:`Arm` reads the model either wholly as constants (the exported C of one robot) or with its
 inertial parameters (masses, centres of mass, inertias, armature, friction) as names ``par[k]``
