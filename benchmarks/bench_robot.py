@@ -10,6 +10,9 @@ its baseline measured in this run.
    and, on one compiled loop, the robot's paths against each other (round 2): the law's model
    terms by M0 formed or by two RNEA passes (the law split at eqs. 31-32), q̈ by the terms and a
    Cholesky solve or by ABA through the plant's forward pointer;
+   and where one step goes (round 3): the plant's four ABA, the law's model terms, the law, the
+   loop, each part replaced in turn by a trivial function; the straight-line graphs' operations
+   by kind;
 3. a hand-written Numba RK4 loop over the generic kernels (what the loop costs without fxsmc's
    loop around it);
 4. a first FCFSMC run in a fresh process with an empty NUMBA_CACHE_DIR, straight-line and
@@ -308,6 +311,91 @@ def loop_paths(robot, q0, steps, repeat=7) -> dict:
     return {name: best[name] * 5.0 / (steps * DT) for name in paths}
 
 
+@numba.njit(_nrt=False)
+def _no_forward(par, q, dq, f, ddq, work):
+    """Stands in for the plant's ABA in :func:`step_profile` (q̈ small, so the run stays near its start)."""
+    for i in range(q.shape[0]):
+        ddq[i] = 1e-9 * f[i]
+    return True
+
+
+@numba.njit(_nrt=False)
+def _no_model_terms(par, q, dq, a, b, ya, yb, work):
+    for i in range(q.shape[0]):
+        ya[i] = a[i]
+        yb[i] = b[i]
+
+
+@numba.njit(_nrt=False)
+def _no_law(par, gains, state, t, x, M0, out, W):
+    for i in range(x.shape[1]):
+        out[0, i] = 0.0
+    return 0
+
+
+def step_profile(robot, q0, steps, repeat=7) -> dict:
+    """What one RK4 step of the Panda's FCFSMC run costs (round 3): the default loop, then with
+    the plant's ABA, the law's model terms and the law itself replaced in turn by trivial compiled
+    functions of the same signatures; each difference is that part's share of the step (thread
+    CPU time, best of ``repeat``, interleaved)."""
+    from fxsmc import FCFSMC
+    from fxsmc.metrics import new_accumulator
+    from fxsmc.plugins import as_law, plant_functions
+    from fxsmc.references import sine_reference
+    from fxsmc.simulation import _loop
+    from fxsmc.simulation._system import new_workspace, record_width
+    from fxsmc.simulation.simulate import prepare_run
+
+    ref = sine_reference([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8], [0.3, 0.2, 0.3, 0.2, 0.3, 0.2, 0.3],
+                         [1.0, 0.8, 1.2, 0.9, 1.1, 0.7, 1.3])
+    law = FCFSMC(model=robot.nominal(), b0=15.0, m1=0.9, m2=1.1)
+    run = prepare_run(robot, law, ref, q0=q0, t_final=steps * DT, dt=DT)
+    k, system = robot.straight_kernels(), run.system
+    stages = {"the step (split law, model terms by RNEA, 4 ABA)": system}
+    system = system._replace(plant=system.plant._replace(**plant_functions(k.terms, _no_forward, k.model_terms)._asdict()))
+    stages["  less the plant's 4 ABA"] = system
+    system = system._replace(model=system.model._replace(**plant_functions(k.terms, None, _no_model_terms)._asdict()))
+    stages["  less the law's model terms"] = system
+    trivial = as_law(_no_law)
+    system = system._replace(law=system.law._replace(fn=trivial, begin=trivial, finish=trivial))
+    stages["  less the law: the loop alone"] = system
+    n = robot.n
+    cfg = run.cfg._replace(keep_every=steps)
+
+    def once(system):
+        x, ws = run.x0.copy(), new_workspace(n, robot.workspace_size(), robot.workspace_size(), 0)
+        t = time.thread_time()
+        _loop.run_fixed(system, cfg, 0, steps + 1, steps, x, ws, new_accumulator(n), np.zeros((2, record_width(n))))
+        return time.thread_time() - t
+
+    best = {name: np.inf for name in stages}
+    for _ in range(repeat):
+        for name, system in stages.items():
+            best[name] = min(best[name], once(system))
+    print(f"\nwhere a step goes (round 3), {steps * DT:g} s at dt = {DT:g}, RK4; thread CPU time per step, best of {repeat}, "
+          "each part replaced in turn by a trivial function")
+    names, us = list(stages), [best[name] / steps * 1e6 for name in stages]
+    for i, name in enumerate(names):
+        part = f"   that part: {us[i - 1] - us[i]:6.3f} us" if i else ""
+        print(f"  {name:50s}{us[i]:7.3f} us/step{part}")
+    return dict(zip(names, us))
+
+
+def graph_operations(robot) -> None:
+    """The robot's straight-line graphs (inertias read at run time, as the simulator's kernels):
+    operations by kind after folding (round 3: where the ABA's time goes)."""
+    from collections import Counter
+
+    from fxsmc.plants.straight_line import Arm
+
+    arm = Arm(robot.params(), inertia_from_par=True)
+    print("\nthe straight-line graphs' operations after folding (the simulator's kernels, inertias read at run time)")
+    for name, (_, make) in straight_kernels.KERNELS.items():
+        ops = Counter(op for _, op, _ in make(arm).live())
+        text = ", ".join(f"{op} {ops[op]}" for op in ("*", "+", "-", "/", "neg", "cos", "sin", "friction") if ops[op])
+        print(f"  {name:12s}{sum(ops.values()):6d}: {text}")
+
+
 _FIRST_RUN = ("import time, numpy as np; t=time.perf_counter(); from fxsmc import FCFSMC, simulate, constant_reference; "
               "from fxsmc.plants.robot import RobotArm; r=RobotArm.example('panda'); "
               "simulate(r, FCFSMC(model=r.nominal(), m1=0.9, m2=1.1), constant_reference([0.1]*7), q0=[0.0]*7, t_final=1e-3, dt=1e-4); "
@@ -384,11 +472,14 @@ def main() -> None:
           "in the cache is only loaded): "
           + ", ".join(f"{b}: {sec:.1f} s" for b, (_, sec) in backends.items()))
 
+    graph_operations(robot)
+
     steps = int(round(T_LOOP / DT))
     qd = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8])
     q0 = np.array([0.2, -0.45, 0.1, -2.0, -0.2, 2.15, 0.7])
     projected = fcfsmc_engines(robot, q0.tolist(), steps)
     paths = loop_paths(robot, q0.tolist(), steps // 2)
+    step_profile(robot, q0.tolist(), steps // 2)
 
     compiled_loop(par, nominal.params(), q0.copy(), np.zeros(n), qd, 10, DT, work)  # compile
     t_compiled, _ = best_of(lambda: compiled_loop(par, nominal.params(), q0.copy(), np.zeros(n), qd, steps, DT, work), 3)
