@@ -41,7 +41,7 @@ from .._jit import PACKAGE_STAMP
 from .robot_model import HEADER_SIZE, J_AXIS, J_PARENT, J_ROT, J_TRANS, J_TYPE, JOINT_STRIDE, H_GRAVITY
 from .straight_line import Arm, forward_graph, gravity_graph, inverse_graph, model_terms_graph, terms_graph
 
-#: above this many operations a model keeps the generic kernels (the Panda's five graphs: about 7,500)
+#: above this many operations a model keeps the generic kernels (the Panda's five graphs: about 6,900)
 MAX_NODES = 40_000
 
 _FUNCTIONS = {"cos": "math.cos", "sin": "math.sin", "tanh": "math.tanh", "friction": "_friction"}
@@ -133,7 +133,7 @@ def _generator_stamp() -> str:
 #: no contraction into fused multiply-adds (results stay those of the generic kernels' IEEE
 #: operations, to rounding); without -march=native where the compiler refuses it
 C_FLAGS = ("-O2", "-march=native", "-ffp-contract=off")
-#: (flags, libraries) tried in order: with glibc's vector cos and sin (fx_sincos), without them,
+#: (flags, libraries) tried in order: with glibc's vector cos and sin (FX_SINCOS4), without them,
 #: without -march=native
 _C_ATTEMPTS = ((C_FLAGS + ("-DFXSMC_LIBMVEC",), ("-lmvec", "-lm")), (C_FLAGS, ("-lm",)),
                (tuple(f for f in C_FLAGS if not f.startswith("-march")), ("-lm",)))
@@ -162,10 +162,10 @@ def cache_folder() -> Path:
 
 
 #: the C kernels' helpers and signatures (flat arrays; M row-major). FX_SINCOS4 (_c_sincos): the
-#: joints' cos and sin, four at a time by glibc's vector math library where the compiler targets AVX2 and
-#: libmvec links (FXSMC_LIBMVEC: at most 4 units in the last place, documented by glibc, against
-#: libm's correctly rounded-ish cos and sin, so results move by rounding only; measured: the
-#: Panda's run 5 % faster; the AVX-512 eight-lane versions were slower), else libm one by one
+#: joints' cos and sin four at a time by glibc's vector math library, where the compiler targets
+#: AVX2 and libmvec links (FXSMC_LIBMVEC; within 4 units in the last place, glibc's documented
+#: bound, so results move by rounding only; measured: the Panda's run on one loop 3.5 % faster,
+#: the AVX-512 eight-lane versions 11-14 % slower than libm), else libm's, joint by joint
 _C_PRELUDE = """#include <math.h>
 /* tau_f = fv dq + fc tanh(dq / eps) (rigid_body._friction), the tanh skipped where fc = 0 */
 static inline double fx_friction(double dq, double fv, double fc, double eps)
@@ -210,16 +210,15 @@ def c_source(par, prefix: str = "robot") -> tuple[str, int]:
     n = arm.n
     flat = lambda key: f"M[{key[1] * n + key[2]}]" if key[0] == "M" else f"{key[0]}[{key[1]}]"  # noqa: E731
     functions = {"cos": "cos", "sin": "sin", "tanh": "tanh", "friction": "fx_friction"}
-    # every cos(q[i]) and sin(q[i]) from one fx_sincos of the joints at the top of the kernel
+    # every cos(q[i]) and sin(q[i]) from the joints' cos and sin computed at the top of the kernel
     trig = {(fn, (f"q[{i}]",)): f"fx_{fn[0]}[{i}]" for fn in ("cos", "sin") for i in range(n)}
-    head = _c_sincos(n)
     parts, nodes = [_C_PRELUDE], 0
     for name, (_, make) in KERNELS.items():
         graph = make(arm)
         nodes += graph.size()
+        head = _c_sincos(n) if any((op, args) in trig for _, op, args in graph.live()) else ""
         body = c_body(graph, Target("double"), "double", functions, flat, trig)
-        parts.append(_C_KERNELS[name].format(p=prefix) + "\n{\n" + (head if "fx_" in body.replace("fx_friction", "") else "")
-                     + body + "\n}\n")
+        parts.append(_C_KERNELS[name].format(p=prefix) + "\n{\n" + head + body + "\n}\n")
     return "\n".join(parts), nodes
 
 
