@@ -34,8 +34,8 @@ def _advance(plant, controller, samples, **kw):
     x = prep.x0.copy()
     ws = new_workspace(plant.n, controller.model.workspace_size(), plant.workspace_size(), prep.cfg.delay)
     out = np.zeros((prep.n_samples + 1, record_width(plant.n)))
-    code, done = _loop.run_fixed(prep.system, prep.cfg, 0, samples, prep.n_samples - 1, x, ws, new_accumulator(plant.n),
-                                 out)
+    code, done = _loop.fixed_step_loop(x.shape[0])(prep.system, prep.cfg, 0, samples, prep.n_samples - 1, x, ws,
+                                                   new_accumulator(plant.n), out)
     assert code == 0 and done == samples
     return x
 

@@ -148,14 +148,12 @@ _step_rk4_torque_loop = explicit_step("_step_rk4_torque_loop", RK4_C, RK4_A, RK4
                                       rows=STATE.size, slopes=_slopes_torque_loop, inline=False)
 
 
-@kernel
-def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
-    """Process samples k_begin <= k < k_end of a fixed-step run (n_steps steps, n_steps + 1 samples).
-
-    ``x`` (2 or 3 rows, n) is advanced in place; ``ws`` carries the held control between calls.
-    Returns (status, next k); on a non-OK status the state that failed is not recorded and the
-    run stops.
-    """
+@inline_kernel
+def _fixed_step_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out, step_rk4, step_euler):
+    """Samples k_begin <= k < k_end of a fixed-step run (n_steps steps, n_steps + 1 samples), each
+    step by ``step_rk4`` or ``step_euler`` (the integrator of ``cfg``); ``x`` is advanced in place,
+    ``ws`` carries the held control between calls. Returns (status, next k); on a non-OK status the
+    state that failed is not recorded and the run stops."""
     n = x.shape[1]
     t0, dt = cfg.t0, cfg.dt
     ctrl_every = cfg.ctrl_every
@@ -164,7 +162,6 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
     method = cfg.integrator
     threshold = cfg.threshold
     lag = cfg.lag_rate
-    torque_loop = x.shape[0] > ST.tau_a
     tau_max = sys_.tau_max
     q, dq = x[ST.q], x[ST.dq]
     e = ws.tmp[0]
@@ -194,21 +191,45 @@ def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
         to_keep -= 1
         if k == n_steps:
             return STATUS_OK, k + 1
-        if torque_loop:
-            if method == INTEGRATOR_EULER:
-                ok = _step_euler_torque_loop(sys_, t, dt, x, tau_in, lag, ws)
-            else:
-                ok = _step_rk4_torque_loop(sys_, t, dt, x, tau_in, lag, ws)
-        elif method == INTEGRATOR_EULER:
-            ok = _step_euler(sys_, t, dt, x, tau_in, lag, ws)
+        if method == INTEGRATOR_EULER:
+            ok = step_euler(sys_, t, dt, x, tau_in, lag, ws)
         else:
-            ok = _step_rk4(sys_, t, dt, x, tau_in, lag, ws)
+            ok = step_rk4(sys_, t, dt, x, tau_in, lag, ws)
         if not ok:
             return STATUS_SINGULAR, k + 1
         status = _check_state(x, limit)
         if status != STATUS_OK:
             return status, k + 1
     return STATUS_OK, k_end
+
+
+_TORQUE_LOOP_ROWS = STATE.size
+
+# One compiled loop per state layout, chosen by the caller (fixed_step_loop): the torque loop's
+# steps compiled into the plain loop too made every first run compile them (a quarter of a two-link
+# first run's compile time, docs/performance.md) although only a torque loop calls them.
+
+
+@kernel
+def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
+    """:func:`_fixed_step_loop` over the rows q, q̇ (no torque loop: x has 2 rows)."""
+    if x.shape[0] != ST.tau_a:
+        raise ValueError("run_fixed integrates q and q̇ only; a state with a torque loop's row needs run_fixed_torque_loop")
+    return _fixed_step_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out, _step_rk4, _step_euler)
+
+
+@kernel
+def run_fixed_torque_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
+    """:func:`_fixed_step_loop` over the rows q, q̇, τ_a (a torque loop of finite bandwidth)."""
+    if x.shape[0] != _TORQUE_LOOP_ROWS:
+        raise ValueError("run_fixed_torque_loop needs the rows q, q̇ and the torque loop's τ_a")
+    return _fixed_step_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out, _step_rk4_torque_loop,
+                            _step_euler_torque_loop)
+
+
+def fixed_step_loop(rows: int):
+    """The compiled fixed-step loop for a state of ``rows`` rows (:data:`._system.STATE`)."""
+    return run_fixed_torque_loop if rows > ST.tau_a else run_fixed
 
 
 # ----------------------------------------------------------------------------------------------

@@ -31,7 +31,7 @@ from ..plants._dispatch import with_parameters
 from ..signals import Signal, SignalData
 from . import _lanes, _loop
 from ._noise import stream_key
-from ._system import System, new_workspace, record_width
+from ._system import STATE, System, new_workspace, record_width
 from .actuator import Actuator
 from .simulate import _STATUS, prepare_run, result_from_record
 
@@ -84,10 +84,10 @@ def _system_of_run(plant, model, law, states, plant_pars, reference, dist_kind, 
                   reference, SignalData(dist_kind, dist_pars[r]), tau_max, stream_key(seed, run))
 
 
-@jit(parallel=True, nogil=True)
-def _run_fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept,
-                     kept, x0, accs, records, codes, done, first, model_work, plant_work):
-    """Runs first + r of the batch, r < runs of this chunk."""
+@jit(inline="always")
+def _fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept,
+                 kept, x0, accs, records, codes, done, first, model_work, plant_work, loop):
+    """Runs first + r of the batch, r < runs of this chunk, each by the fixed-step ``loop``."""
     runs, n = x0.shape[0], x0.shape[2]
     n_samples = int(math.floor((cfg.t_final - cfg.t0) / cfg.dt + 1e-9)) + 1
     for r in prange(runs):
@@ -96,11 +96,26 @@ def _run_fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind
         ws = new_workspace(n, model_work, plant_work, cfg.delay)
         x = x0[r].copy()
         if kept[r] >= 0:
-            codes[r], done[r] = _loop.run_fixed(system, cfg_kept, 0, n_samples, n_samples - 1, x, ws, accs[r],
-                                                records[kept[r]])
+            codes[r], done[r] = loop(system, cfg_kept, 0, n_samples, n_samples - 1, x, ws, accs[r], records[kept[r]])
         else:
-            codes[r], done[r] = _loop.run_fixed(system, cfg, 0, n_samples, n_samples - 1, x, ws, accs[r],
-                                                np.zeros((1, records.shape[2])))
+            codes[r], done[r] = loop(system, cfg, 0, n_samples, n_samples - 1, x, ws, accs[r],
+                                     np.zeros((1, records.shape[2])))
+
+
+@jit(parallel=True, nogil=True)
+def _run_fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept,
+                     kept, x0, accs, records, codes, done, first, model_work, plant_work):
+    """:func:`_fixed_batch` of runs without a torque loop (states of 2 rows)."""
+    _fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept, kept,
+                 x0, accs, records, codes, done, first, model_work, plant_work, _loop.run_fixed)
+
+
+@jit(parallel=True, nogil=True)
+def _run_fixed_batch_torque_loop(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg,
+                                 cfg_kept, kept, x0, accs, records, codes, done, first, model_work, plant_work):
+    """:func:`_fixed_batch` of runs with a torque loop (states of 3 rows)."""
+    _fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept, kept,
+                 x0, accs, records, codes, done, first, model_work, plant_work, _loop.run_fixed_torque_loop)
 
 
 @jit(parallel=True, nogil=True)
@@ -329,7 +344,8 @@ def simulate_batch(
             elif adaptive:
                 _run_dopri5_batch(*args, counters[a:b], controller.model.workspace_size(), plant.workspace_size())
             else:
-                _run_fixed_batch(*args, controller.model.workspace_size(), plant.workspace_size())
+                fixed = _run_fixed_batch_torque_loop if x0.shape[1] > STATE.index.tau_a else _run_fixed_batch
+                fixed(*args, controller.model.workspace_size(), plant.workspace_size())
             if progress:
                 progress(b / runs)
     finally:
