@@ -130,3 +130,42 @@ def test_fast_true_says_why_the_lane_path_does_not_apply():
         simulate_batch(ARM, FCFSMC(), q0s=np.zeros((2, 2)), keep=[0], t_final=0.01, dt=1e-3, fast=True)
     b = simulate_batch(ARM, NFTSMC(), q0s=np.zeros((2, 2)), t_final=0.01, dt=1e-3)
     assert b.info["path"] == "generic"
+
+
+@pytest.mark.parametrize("a", [1.2, 1.01, 1.5, 2.5, 3.0, 0.5, 0.7, -0.5])
+def test_lane_pow_is_within_an_ulp_of_libm(a):
+    """The lanes' vectorisable |x|^a (simulation._lane_math) against libm's pow over what the
+    reaching term -K0 sig^r(s) sees: s from the subnormals to the overflow threshold, both signs,
+    and the special values (0, inf, NaN)."""
+    from numba import njit
+
+    from fxsmc.functions import _sig
+    from fxsmc.simulation._lane_math import lane_pow, lane_sig
+
+    @njit(error_model="numpy")
+    def both(x, a, out, sig, ref_sig):
+        for i in range(x.size):
+            out[i] = lane_pow(abs(x[i]), a)
+            sig[i] = lane_sig(x[i], a)
+            ref_sig[i] = _sig(x[i], a)
+
+    rng = np.random.default_rng(7)
+    mag = np.concatenate([10.0 ** rng.uniform(-320, 308.2, 40000), rng.uniform(0.0, 3.0, 20000),
+                          [5e-324, 1e-310, 2.2250738585072014e-308, 1.0, 2.0, 0.5, 1.7976931348623157e308]])
+    x = np.concatenate([mag, -mag, [0.0, -0.0, np.inf, -np.inf, np.nan]])
+    out, sig, ref_sig = np.empty_like(x), np.empty_like(x), np.empty_like(x)
+    both(x, a, out, sig, ref_sig)
+    with np.errstate(all="ignore"):
+        ref = np.power(np.abs(x), a)
+    nonzero = np.isfinite(ref) & (ref > 0.0)
+    assert nonzero.sum() > 50000  # the comparison covers results from subnormal to huge
+    ulps = np.abs(out[nonzero] - ref[nonzero]) / np.spacing(ref[nonzero])
+    assert ulps.max() <= 1.0
+    special = ~nonzero  # 0, underflow to 0, overflow to inf, inf, NaN: exactly libm's
+    assert np.array_equal(out[special], ref[special], equal_nan=True)
+    # sig^a: the sign of x, 0 at x = 0 (functions._sig's convention), within two ulps of
+    # functions._sig (whose square-root paths at a = 0.5, 1.5 are within an ulp themselves)
+    finite = np.isfinite(ref_sig) & (ref_sig != 0.0)
+    assert np.array_equal(np.sign(sig[finite]), np.sign(x[finite]))
+    assert np.max(np.abs(sig[finite] - ref_sig[finite]) / np.spacing(np.abs(ref_sig[finite]))) <= 2.0
+    assert sig[x.size - 5] == 0.0 and sig[x.size - 4] == 0.0
