@@ -3,17 +3,13 @@ two-link arm of eq. (68) under FCFSMC (30-35, 67) or Fixed TSMC (70), fixed step
 semi-implicit Euler), exact sensor, no per-run disturbance scale and no kept trajectories.
 
 Every quantity of a run is a row of 8 lanes and every step is a loop over the lanes with no
-calls that stop LLVM from vectorising it (AVX2/AVX-512 across runs). Three things differ from the
+calls that stop LLVM from vectorising it (AVX2/AVX-512 across runs). Two things differ from the
 generic loop (:mod:`._loop`) and nothing else:
 
 * sin and cos are :func:`sincos`, fdlibm's kernels with a Cody-Waite reduction, written so that
   the lane loop vectorises (libm's are calls LLVM cannot vectorise; Numba's SVML path needs an
   llvmlite this package does not require). They are within one unit in the last place of libm's
   (tests/test_batch.py), so a run's trajectory differs from the generic loop's by rounding only.
-* the reaching term's sig^r(s) (eq. 32, r = 1.2 of Table 1) is :func:`._lane_math.lane_sig`,
-  within an ulp of functions._sig: libm's pow is a call that kept the law's lane loop from
-  vectorising (1.05-1.14e7 trajectory-steps/s per thread before, 1.24-1.27e7 after, one sitting,
-  load 3; docs/performance.md);
 * the reference q_d(t) and the disturbance τ_d(t) are evaluated once per step for all 8 lanes.
 
 The arm is plants.two_link_kernel's two_link_accel and two_link_scalars, and the law is
@@ -38,11 +34,11 @@ from .._layout import Layout
 from .._kinds import (INTEGRATOR_EULER, STATUS_LIMIT, STATUS_NONFINITE, STATUS_OK, STATUS_REFERENCE_NONFINITE,
                       STATUS_SINGULAR, STATUS_TORQUE_NONFINITE)
 from ..controllers.fcfsmc import boundary_layer_torque, robust_gain, surface_terms
+from ..functions import _sig
 from ..plants.two_link_kernel import two_link_accel, two_link_scalars
 from ..metrics import (ABS_E, CHAT_COUNT, CHAT_PREV, CHAT_SUM, COUNT, CTRL_COUNT, ENERGY_INT, ENERGY_SUM, JUMP,
                        JUMP_T, LAST_T, N_BLOCKS, PREV, SAT, SETTLE, TMAX, TMIN, TV)
 from ..signals import signal_eval
-from ._lane_math import lane_sig
 
 LANES = 8
 #: the arm parameters in the order _forward takes them
@@ -122,8 +118,8 @@ def _torque(nom, lp, G, q1, q2, w1, w2, ddqd1, ddqd2, s1, v1, s2_, v2):
         M00, M01, M10, M11 = m0s, 0.0, 0.0, m0s
     t01 = cq1 + g01
     t02 = cq2 + g02
-    t11 = -G[0] * lane_sig(s1, r)  # the lanes' pow (._lane_math), within an ulp of libm's
-    t12 = -G[1] * lane_sig(s2_, r)
+    t11 = -G[0] * _sig(s1, r)
+    t12 = -G[1] * _sig(s2_, r)
     acc = 0.0  # controllers._common.matvec_add, n = 2
     acc += M00 * ddqd1
     acc += M01 * ddqd2
