@@ -219,7 +219,7 @@ def main() -> None:
     for scenario in args.scenarios or SCENARIOS:
         if scenario == "cli":
             times = records[scenario] = command_times(args.experiments if args.experiments != list(EXPERIMENTS) else [])
-            print(f"\n== fxsmc reproduce (wall s): " + ", ".join(f"{k} {v:.1f}" for k, v in times.items())
+            print("\n== fxsmc reproduce (wall s): " + ", ".join(f"{k} {v:.1f}" for k, v in times.items())
                   + f"; cold / warm {times['cold'] / times['warm']:.1f}, "
                   f"one process / with the second {times['cold, one process'] / times['cold']:.2f}")
             continue

@@ -260,17 +260,29 @@ def fcfsmc_engines(robot, q0, steps) -> dict:
     return {"straight": base * 5.0 / t_final, "generic": times["generic"] * 5.0 / t_final}
 
 
+def _timed_loop(robot, run, system, steps):
+    """Thread CPU seconds of ``steps`` steps of ``run`` (a prepared run) on the one compiled loop
+    with ``system`` in place of its own, and the final q."""
+    from fxsmc.metrics import new_accumulator
+    from fxsmc.simulation import _loop
+    from fxsmc.simulation._system import new_workspace, record_width
+
+    n = robot.n
+    x, ws = run.x0.copy(), new_workspace(n, robot.workspace_size(), robot.workspace_size(), 0)
+    t = time.thread_time()
+    _loop.run_fixed(system, run.cfg._replace(keep_every=steps), 0, steps + 1, steps, x, ws, new_accumulator(n),
+                    np.zeros((2, record_width(n))))
+    return time.thread_time() - t, x[0]
+
+
 def loop_paths(robot, q0, steps, repeat=7) -> dict:
     """The Panda's FCFSMC run on one compiled loop (fxsmc.simulation._loop.run_fixed) with the law
     whole (M0 formed by the terms) or split at its model terms (two RNEA passes), and q̈ by the
     terms and a Cholesky solve or by ABA: best-of-``repeat`` thread CPU time per step (the paths
     interleaved, so that the machine's load falls on all of them), and the final states' spread."""
     from fxsmc import FCFSMC
-    from fxsmc.metrics import new_accumulator
     from fxsmc.plugins import law_functions, plant_functions
     from fxsmc.references import sine_reference
-    from fxsmc.simulation import _loop
-    from fxsmc.simulation._system import new_workspace, record_width
     from fxsmc.simulation.simulate import prepare_run
 
     ref = sine_reference([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8], [0.3, 0.2, 0.3, 0.2, 0.3, 0.2, 0.3],
@@ -288,19 +300,10 @@ def loop_paths(robot, q0, steps, repeat=7) -> dict:
             if law_path == "M0 formed":
                 system = system._replace(law=base.law._replace(**whole))
             paths[f"model terms: {law_path:15s} q̈: {forward:8s}"] = system
-    n = robot.n
-    cfg = run.cfg._replace(keep_every=steps)
-
-    def once(system):
-        x, ws = run.x0.copy(), new_workspace(n, robot.workspace_size(), robot.workspace_size(), 0)
-        t = time.thread_time()
-        _loop.run_fixed(system, cfg, 0, steps + 1, steps, x, ws, new_accumulator(n), np.zeros((2, record_width(n))))
-        return time.thread_time() - t, x[0]
-
     best, finals = {name: np.inf for name in paths}, {}
     for _ in range(repeat):
         for name, system in paths.items():
-            sec, finals[name] = once(system)
+            sec, finals[name] = _timed_loop(robot, run, system, steps)
             best[name] = min(best[name], sec)
     first = next(iter(paths))
     print(f"\nthe robot's paths on one compiled loop, {steps * DT:g} s at dt = {DT:g}, RK4; thread CPU time per step, "
@@ -339,11 +342,8 @@ def step_profile(robot, q0, steps, repeat=7) -> dict:
     functions of the same signatures; each difference is that part's share of the step (thread
     CPU time, best of ``repeat``, interleaved)."""
     from fxsmc import FCFSMC
-    from fxsmc.metrics import new_accumulator
     from fxsmc.plugins import as_law, plant_functions
     from fxsmc.references import sine_reference
-    from fxsmc.simulation import _loop
-    from fxsmc.simulation._system import new_workspace, record_width
     from fxsmc.simulation.simulate import prepare_run
 
     ref = sine_reference([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8], [0.3, 0.2, 0.3, 0.2, 0.3, 0.2, 0.3],
@@ -359,19 +359,10 @@ def step_profile(robot, q0, steps, repeat=7) -> dict:
     trivial = as_law(_no_law)
     system = system._replace(law=system.law._replace(fn=trivial, begin=trivial, finish=trivial))
     stages["  less the law: the loop alone"] = system
-    n = robot.n
-    cfg = run.cfg._replace(keep_every=steps)
-
-    def once(system):
-        x, ws = run.x0.copy(), new_workspace(n, robot.workspace_size(), robot.workspace_size(), 0)
-        t = time.thread_time()
-        _loop.run_fixed(system, cfg, 0, steps + 1, steps, x, ws, new_accumulator(n), np.zeros((2, record_width(n))))
-        return time.thread_time() - t
-
     best = {name: np.inf for name in stages}
     for _ in range(repeat):
         for name, system in stages.items():
-            best[name] = min(best[name], once(system))
+            best[name] = min(best[name], _timed_loop(robot, run, system, steps)[0])
     print(f"\nwhere a step goes (round 3), {steps * DT:g} s at dt = {DT:g}, RK4; thread CPU time per step, best of {repeat}, "
           "each part replaced in turn by a trivial function")
     names, us = list(stages), [best[name] / steps * 1e6 for name in stages]

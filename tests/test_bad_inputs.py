@@ -262,7 +262,7 @@ def test_output_set_refuses_a_file(tmp_path):
 def test_errors_print_values_literally_with_their_table(tmp_path, value):
     res = run_cli(["simulate", write_scenario(tmp_path / "s.toml", {"controller": {"type": value}}), "--out", tmp_path / "o"])
     assert res.exit_code == 2
-    assert f"[controller] type must be one of" in res.output and repr(value) in res.output
+    assert "[controller] type must be one of" in res.output and repr(value) in res.output
 
 
 def test_reproduce_and_bound_inputs(tmp_path):
@@ -527,7 +527,6 @@ def test_sets_left_by_a_killed_writer_are_removed_by_the_next_one(tmp_path):
     import signal
     import subprocess
     import sys
-    import time
 
     import fxsmc._io as fio
 

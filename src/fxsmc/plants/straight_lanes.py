@@ -42,7 +42,7 @@ from numba import types
 
 from .._layout import Layout
 
-from .straight_kernels import MAX_NODES, generated_module, structure_hash
+from .straight_kernels import generated_module, structure_hash
 from .straight_line import Arm, forward_graph, terms_graph
 
 #: runs side by side (the width of simulation._lanes)

@@ -94,7 +94,7 @@ def simulate(f: Folder) -> list[str]:
                                             ("controller", "integrator", "dt", "control_period", "t0", "t_final",
                                              "keep_every", "steps", "wall_time_s") if k in info])
     return [section("Status and warnings", *status, anchor="status"),
-            section("Per joint", joints, paragraph(f"settling time: first time after which |e_i| stays below the "
+            section("Per joint", joints, paragraph("settling time: first time after which |e_i| stays below the "
                                                    "threshold; chattering: mean |Δτ| per control period after "
                                                    "convergence", "muted"), anchor="joints"),
             section("Whole run", run, settings, anchor="run")]

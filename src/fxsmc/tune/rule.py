@@ -103,7 +103,6 @@ def loop_matrix(g: float, actuator: Actuator, control_period: float, surface_slo
         int_a, int2_a = T * c, 0.5 * T * T * c
     else:
         omega = actuator.lag_rate
-        beta = math.exp(-omega * T)
         i1 = -math.expm1(-omega * T) / omega  # ∫_0^T exp(-ωt) dt
         i2 = (T - i1) / omega  # ∫_0^T ∫_0^t exp(-ωτ) dτ dt
         int_a, int2_a = T * c + i1 * (unit["a"] - c), 0.5 * T * T * c + i2 * (unit["a"] - c)
