@@ -27,13 +27,11 @@ def simulate(
         say(warning, "yellow", "warning: ")
     bar, update = progress_bar(f"simulating {sc.controller.name}")
     diverged = None
-    figures = _import_on_a_thread("fxsmc.plotting")  # Matplotlib's import while the compiled run holds no GIL
     with bar:
         try:
             result = sc.run(progress=update)
         except SimulationDiverged as exc:
             diverged, result = exc, exc.result
-    figures.join()
     with output_set(out) as tmp:
         write_run(result, tmp)
         write_report(tmp, scenario=scenario, results={sc.controller.name: result})
@@ -46,24 +44,6 @@ def simulate(
     m = result.metrics
     settle = ", ".join("never" if t is None or t != t else f"{t:.4g}" for t in m.settling_time)
     say(f"settling time [{settle}] s, total variation {m.total_variation:.4g}, MAE {m.mae:.4g}; wrote {out}")
-
-
-def _import_on_a_thread(module: str):
-    """Start importing ``module`` on a thread and return it (join before use; a failed import is
-    raised again by the import that follows). The simulation's compiled loop releases the GIL, so
-    the import of Matplotlib for the figures (about 0.35 s) overlaps the run instead of following it."""
-    import importlib
-    import threading
-
-    def load():
-        try:
-            importlib.import_module(module)
-        except Exception:  # noqa: BLE001  (the caller's own import reports it)
-            pass
-
-    thread = threading.Thread(target=load, name=f"import {module}", daemon=True)
-    thread.start()
-    return thread
 
 
 def write_run(result, out: Path) -> None:
