@@ -32,6 +32,11 @@ def verify(
     st, b = s["settling_time"], s["bound"]
     rate = s.get("throughput_traj_steps_per_s")
     done = f"{out} already holds this finished sweep: nothing to resume" if s.get("resumed_finished") else f"wrote {out}"
-    say(f"{s['starts']} starts: settled {100 * s['settled_fraction']:.2f} %, settling time max {st['max']} s, "
-        f"p99 {st['p99']} s; T_max {b['T_max']} s; {'n/a' if rate is None else f'{rate:.3g}'} "
+    say(f"{s['starts']} starts: settled {100 * s['settled_fraction']:.2f} %, settling time max {_seconds(st['max'])}, "
+        f"p99 {_seconds(st['p99'])}; T_max {_seconds(b['T_max'])}; {'n/a' if rate is None else f'{rate:.3g}'} "
         f"trajectory-steps/s; {done}")
+
+
+def _seconds(value) -> str:
+    """A time to 4 significant digits; 'none' where no start settled or Theorem 2 does not apply."""
+    return "none" if value is None else f"{value:.4g} s"
