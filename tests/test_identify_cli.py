@@ -164,6 +164,21 @@ dt = 1e-3
         load(tmp_path / "bad2.toml")
 
 
+def identified_scenario(urdf, plant: str = "") -> str:
+    """A scenario of the 3-joint arm whose controller's model is the identification in ./id, with
+    ``plant`` (TOML lines) added to its [plant] table, tracking a sine."""
+    return f"""[plant]
+model = "robot"
+urdf = "{urdf}"
+{plant}nominal = {{ urdf = "id/identified.urdf", identify = "id/identify.json" }}
+[reference]
+type = "sine"
+offset = [0.0, 0.3, 0.2]
+amplitude = [0.3, 0.3, 0.3]
+omega = [1.0, 1.0, 1.0]
+"""
+
+
 def test_bounds_from_the_identification(case, tmp_path):
     """fxsmc bounds on an identified nominal model: γ from the covariance, b0 from the residuals,
     both far below the bounds the URDF needs against the same plant."""
@@ -181,24 +196,12 @@ def test_bounds_from_the_identification(case, tmp_path):
     log = write_log(tmp_path / "log.csv", t, q, dq, noisy)
     (tmp_path / "id.toml").write_text("[identify]\narmature = 0.05\n")
     assert run(log, "--urdf", urdf, "--out", tmp_path / "id", "--config", tmp_path / "id.toml").exit_code == 0
-    (tmp_path / "s.toml").write_text(f"""[plant]
-model = "robot"
-urdf = "{urdf}"
-armature = 0.05
+    (tmp_path / "s.toml").write_text(identified_scenario(urdf, """armature = 0.05
 payload_mass = 1.2
 payload_com = [0.05, 0.01, 0.02]
 friction_viscous = [0.4, 0.3, 0.2]
 friction_coulomb = [0.8, 0.6, 0.3]
-nominal = {{ urdf = "id/identified.urdf", identify = "id/identify.json" }}
-[reference]
-type = "sine"
-offset = [0.0, 0.3, 0.2]
-amplitude = [0.3, 0.3, 0.3]
-omega = [1.0, 1.0, 1.0]
-[simulation]
-t_final = 2.0
-dt = 1e-3
-""")
+""") + "[simulation]\nt_final = 2.0\ndt = 1e-3\n")
     res = CliRunner().invoke(app, ["bounds", str(tmp_path / "s.toml")])
     assert res.exit_code == 0, res.output
     assert "bounds from the identification" in res.output
@@ -229,15 +232,6 @@ def test_a_log_that_leaves_parameters_free_gives_null_deviations_and_no_data_bou
     assert free == set(base["unexcited"]) == {"fv3", "fc3"}  # the pseudo-inverse said 4e-25 and 0
     k = base["names"].index("fv3")
     assert all(v is None for v in base["covariance"][k]) and all(row[k] is None for row in base["covariance"])
-    (tmp_path / "s.toml").write_text(f"""[plant]
-model = "robot"
-urdf = "{urdf}"
-nominal = {{ urdf = "id/identified.urdf", identify = "id/identify.json" }}
-[reference]
-type = "sine"
-offset = [0.0, 0.3, 0.2]
-amplitude = [0.3, 0.3, 0.3]
-omega = [1.0, 1.0, 1.0]
-""")
+    (tmp_path / "s.toml").write_text(identified_scenario(urdf))
     res = CliRunner().invoke(app, ["bounds", str(tmp_path / "s.toml")])
     assert res.exit_code == 2 and "unexcited" in res.output and "fv3" in res.output, res.output
