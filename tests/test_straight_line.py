@@ -3,7 +3,10 @@ Numba) against Pinocchio at 1e-10, against the generic kernels (friction, which 
 not), in the compiled closed loop and in a batch over payloads, and their disk cache."""
 
 import dataclasses
+import os
 import re
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -209,13 +212,30 @@ def test_generated_files_are_cached_by_structure(tmp_path, monkeypatch):
     robot = RobotArm.example("ur3")
     first = sk.straight_kernels(robot.params(), "c")
     key = sk.structure_hash(robot.params())
-    files = sorted(p.name for p in (tmp_path / "fxsmc_straight").iterdir())
-    assert files == [f"robot_{key}.c", f"robot_{key}.so"]
+    files = sorted(p.name for p in (tmp_path / "fxsmc_straight").iterdir() if p.is_file())
+    assert files == [f"robot_c_{key}.c", f"robot_c_{key}.py", f"robot_c_{key}.so"]  # the C, the wrappers, the library
     assert sk.straight_kernels(robot.nominal().params(), "c") is first  # same structure, same kernels
     monkeypatch.setattr(sk, "_LOADED", {})
-    stamp = (tmp_path / "fxsmc_straight" / f"robot_{key}.so").stat().st_mtime_ns
-    again = sk.straight_kernels(robot.params(), "c")  # a new process: the library is read, not rebuilt
-    assert again is not first and (tmp_path / "fxsmc_straight" / f"robot_{key}.so").stat().st_mtime_ns == stamp
+    stamp = (tmp_path / "fxsmc_straight" / f"robot_c_{key}.so").stat().st_mtime_ns
+    again = sk.straight_kernels(robot.params(), "c")  # the library is read, not rebuilt
+    assert again is not first and (tmp_path / "fxsmc_straight" / f"robot_c_{key}.so").stat().st_mtime_ns == stamp
+
+
+@needs_cc
+def test_the_c_backends_wrappers_are_read_from_numbas_cache(tmp_path):
+    """The loop's function pointers over the C library compile once per structure, then every
+    process reads them from Numba's disk cache (the C is called by its symbols, not by ctypes
+    addresses, which Numba cannot cache)."""
+    script = ("import fxsmc.plants.straight_kernels as sk; from fxsmc.plants import RobotArm; "
+              "k = sk.straight_kernels(RobotArm.example('ur3').params(), 'c'); k.functions; "
+              "print([(sum(w.stats.cache_hits.values()), sum(w.stats.cache_misses.values())) "
+              "for w in (k.terms, k.forward, k.model_terms)])")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    runs = [subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True, timeout=300)
+            for _ in range(2)]
+    assert [r.returncode for r in runs] == [0, 0], [r.stderr[-2000:] for r in runs]
+    assert runs[0].stdout.strip() == "[(0, 1), (0, 1), (0, 1)]"  # (cache hits, misses): compiled and written
+    assert runs[1].stdout.strip() == "[(1, 0), (1, 0), (1, 0)]"  # a new process reads them
 
 
 def test_too_large_a_model_keeps_the_generic_kernels(tmp_path, monkeypatch):

@@ -229,8 +229,8 @@ def c_compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "cc"))
 
 
-#: backends: "c" (the C above, compiled once by the system compiler and called from Numba through
-#: ctypes: about 2 s of compile for the Panda), "numba" (the Python above, compiled by Numba and
+#: backends: "c" (the C above, compiled once by the system compiler and called from Numba by its
+#: symbols: about 2 s of compile for the Panda), "numba" (the Python above, compiled by Numba and
 #: cached by it: about 10 s for the Panda's terms). FXSMC_STRAIGHT chooses ("off": generic kernels).
 BACKENDS = ("c", "numba")
 
@@ -303,19 +303,47 @@ def _numba_module(key: str, par):
     return StraightKernels("numba", module.terms, module.forward, module.inverse, module.gravity, module.model_terms)
 
 
+#: the C kernels' arguments after ``par`` (their names in the generic kernels' signatures)
+_C_ARGUMENTS = {"terms": ("q", "dq", "M", "cq", "g"), "forward": ("q", "dq", "f", "ddq"),
+                "inverse": ("q", "dq", "ddq", "tau"), "gravity": ("q", "g"),
+                "model_terms": ("q", "dq", "a", "b", "ya", "yb")}
+#: the generic kernels' signatures, which the wrappers keep (``work`` unused by the C)
+_WRAPPER_SIGNATURES = {"terms": "par, q, dq, M, cq, g, work", "forward": "par, q, dq, f, ddq, work",
+                       "inverse": "par, q, dq, ddq, tau, work", "gravity": "par, q, g, work",
+                       "model_terms": "par, q, dq, a, b, ya, yb, work"}
+
+
+def _c_wrappers_source(prefix: str) -> str:
+    """A module of thin compiled wrappers over the library's C functions ``{prefix}_*`` with the
+    generic kernels' signatures. The C is called by its symbol (an ``ExternalFunction``, resolved
+    in the library loaded with ``load_library_permanently``), not through a ctypes address, so the
+    wrappers are cached on disk like any kernel: compiling them in every process took 0.2 s of CPU
+    for the Panda, a tenth of ``fxsmc simulate``'s whole run."""
+    lines = ["from numba import njit, types", "", "_p = types.voidptr"]
+    for name, args in _C_ARGUMENTS.items():
+        result = "types.intc" if name == "forward" else "types.void"
+        lines.append(f"_c_{name} = types.ExternalFunction({prefix + '_' + name!r}, "
+                     f"{result}({', '.join(['_p'] * (len(args) + 1))}))")
+    for name, args in _C_ARGUMENTS.items():
+        call = f"_c_{name}(par.ctypes, {', '.join(a + '.ctypes' for a in args)})"
+        body = f"return {call} != 0" if name == "forward" else call
+        lines += ["", "", "@njit(cache=True, _nrt=False)", f"def {name}({_WRAPPER_SIGNATURES[name]}):", f"    {body}"]
+    return "\n".join(lines) + "\n"
+
+
 def _c_library(key: str, par):
-    import ctypes
     import subprocess
 
-    from numba import njit
+    from llvmlite import binding
 
     folder = cache_folder()
-    lib = folder / f"robot_{key}.so"
+    prefix = f"fxsmc_robot_{key}"  # one name per structure: two robots in one process keep theirs
+    lib = folder / f"robot_c_{key}.so"
     if not lib.exists():
-        text, nodes = c_source(par, "robot")
+        text, nodes = c_source(par, prefix)
         if nodes > MAX_NODES:
             return None
-        source = folder / f"robot_{key}.c"
+        source = folder / f"robot_c_{key}.c"
         _write_whole(source, text)
         tmp = _temporary(lib)
         for flags, libs in _C_ATTEMPTS:
@@ -327,40 +355,13 @@ def _c_library(key: str, par):
             tmp.unlink(missing_ok=True)
             return None
         os.replace(tmp, lib)
-    so = ctypes.CDLL(str(lib))
-    ptr = ctypes.c_void_p
-    c_terms, c_forward, c_inverse, c_gravity = so.robot_terms, so.robot_forward, so.robot_inverse, so.robot_gravity
-    c_model_terms = so.robot_model_terms
-    for fn, k in ((c_terms, 6), (c_forward, 5), (c_inverse, 5), (c_gravity, 3), (c_model_terms, 7)):
-        fn.argtypes = [ptr] * k
-        fn.restype = None
-    c_forward.restype = ctypes.c_int
+    binding.load_library_permanently(str(lib))  # its symbols for the wrappers' calls
+    module = generated_module("robot_c", key, prefix, _c_wrappers_source_counted)
+    return StraightKernels("c", module.terms, module.forward, module.inverse, module.gravity, module.model_terms)
 
-    # thin compiled wrappers (compiled per process, well under a second each: ctypes addresses
-    # are not cacheable), with the generic kernels' signatures
-    @njit(_nrt=False)
-    def terms(par, q, dq, M, cq, g, work):
-        c_terms(par.ctypes, q.ctypes, dq.ctypes, M.ctypes, cq.ctypes, g.ctypes)
 
-    @njit(_nrt=False)
-    def forward(par, q, dq, f, ddq, work):
-        return c_forward(par.ctypes, q.ctypes, dq.ctypes, f.ctypes, ddq.ctypes) != 0
-
-    @njit(_nrt=False)
-    def inverse(par, q, dq, ddq, tau, work):
-        c_inverse(par.ctypes, q.ctypes, dq.ctypes, ddq.ctypes, tau.ctypes)
-
-    @njit(_nrt=False)
-    def gravity(par, q, g, work):
-        c_gravity(par.ctypes, q.ctypes, g.ctypes)
-
-    @njit(_nrt=False)
-    def model_terms(par, q, dq, a, b, ya, yb, work):
-        c_model_terms(par.ctypes, q.ctypes, dq.ctypes, a.ctypes, b.ctypes, ya.ctypes, yb.ctypes)
-
-    kernels = StraightKernels("c", terms, forward, inverse, gravity, model_terms)
-    kernels.library = so  # keep the library loaded as long as the wrappers live
-    return kernels
+def _c_wrappers_source_counted(prefix: str) -> tuple[str, int]:
+    return _c_wrappers_source(prefix), 0
 
 
 _LOADED: dict[tuple, object] = {}
