@@ -20,7 +20,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, vectorize
+from llvmlite import ir
+from numba import njit, types, vectorize
+from numba.core.extending import intrinsic
 
 from ._validation import ParameterError, check_greater, check_half_open, check_open_interval
 
@@ -28,6 +30,24 @@ from ._validation import ParameterError, check_greater, check_half_open, check_o
 # Scalar kernels (compiled). Parameters are assumed valid: the public wrappers and the
 # controller constructors check them once.
 # ---------------------------------------------------------------------------------------------
+
+
+@intrinsic
+def _sqrt(typingctx, x):
+    """sqrt(x) for a float64 as LLVM's ``llvm.sqrt.f64``, the correctly rounded IEEE square root
+    that libm's ``sqrt`` also is (the same bits; nan for x < 0, as with Numba's math.sqrt).
+    Numba lowers ``math.sqrt`` and ``np.sqrt`` to a call of libm's ``sqrt``, which LLVM may not
+    speculate (it can set errno): a branch with a square root stays a branch, and a loop holding
+    one does not vectorise (the robot lanes' law). The intrinsic has no side effect, so the
+    branches around it become selects."""
+    if x != types.float64:
+        return None
+
+    def codegen(context, builder, signature, args):
+        fn = builder.module.declare_intrinsic("llvm.sqrt", [ir.DoubleType()])
+        return builder.call(fn, args)
+
+    return types.float64(types.float64), codegen
 
 
 @njit(cache=True, inline="always")
@@ -45,11 +65,11 @@ def _pow(ax, a):
     (p = 0.5 and q = 1.5 give |x|^0.5, |x|^-0.5 and |x|^1.5): a square root costs a quarter
     of a general pow, and these are most of the pows of a control step."""
     if a == 0.5:
-        return math.sqrt(ax)
+        return _sqrt(ax)
     if a == -0.5:
-        return 1.0 / math.sqrt(ax)
+        return 1.0 / _sqrt(ax)
     if a == 1.5:
-        return ax * math.sqrt(ax)
+        return ax * _sqrt(ax)
     return ax**a
 
 

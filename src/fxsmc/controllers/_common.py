@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import math
-
 from .._jit import inline_kernel
+from ..functions import _sqrt
 
 
 @inline_kernel
@@ -34,7 +33,7 @@ def norm(x):
     acc = 0.0
     for i in range(x.shape[0]):
         acc += x[i] * x[i]
-    return math.sqrt(acc)
+    return _sqrt(acc)
 
 
 @inline_kernel
@@ -44,4 +43,4 @@ def norm_sum(a, b):
     for i in range(a.shape[0]):
         v = a[i] + b[i]
         acc += v * v
-    return math.sqrt(acc)
+    return _sqrt(acc)
