@@ -50,25 +50,13 @@ def _sqrt(typingctx, x):
     return types.float64(types.float64), codegen
 
 
-@intrinsic
-def _select(typingctx, condition, a, b):
-    """``a if condition else b`` as LLVM's ``select``: both a and b are computed, and no branch
-    is left. Only for values that are safe and cheap to compute on both sides (a square root,
-    a few products): with branches, the robot lanes' law is scalar code per lane (LLVM's SLP
-    vectoriser does not cross them); with selects it runs four lanes to a vector."""
-    if condition != types.boolean or a != types.float64 or b != types.float64:
-        return None
-
-    def codegen(context, builder, signature, args):
-        return builder.select(*args)
-
-    return types.float64(types.boolean, types.float64, types.float64), codegen
-
-
 @njit(cache=True, inline="always")
 def _sgn(x):
-    """sgn(x): 1, -1, or 0 at 0 (and for nan), by selects (no branch)."""
-    return _select(x > 0.0, 1.0, _select(x < 0.0, -1.0, 0.0))
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return 0.0
 
 
 @njit(cache=True, inline="always")
@@ -86,20 +74,10 @@ def _pow(ax, a):
 
 
 @njit(cache=True, inline="always")
-def _is_root(a):
-    """a is an exponent that _pow takes by a square root without a division (0.5, 1.5), so
-    |x|^a is cheap and safe to compute on both sides of a branch (at x = 0 as well)."""
-    return a == 0.5 or a == 1.5
-
-
-@njit(cache=True, inline="always")
 def _abs_pow(x, a):
     """|x|**a, defined as 0 at x = 0 for every a (the limit for a > 0, and the paper's convention
-    for the slopes p|x|^(p-1) etc. that are only evaluated away from 0). The test of ``a`` folds
-    away where the exponent is a literal (the lanes); elsewhere it is the same for every call."""
+    for the slopes p|x|^(p-1) etc. that are only evaluated away from 0)."""
     ax = abs(x)
-    if _is_root(a):
-        return _select(ax == 0.0, 0.0, _pow(ax, a))
     if ax == 0.0:
         return 0.0
     return _pow(ax, a)
@@ -124,8 +102,6 @@ def _sp_coefficients(p, delta):
 def _s_p_l(x, p, delta, l1, l2, l3):
     """s^p(x) of eq. (15) with precomputed l1, l2, l3 of eq. (16)."""
     ax = abs(x)
-    if _is_root(p):
-        return _select(ax >= delta, _sgn(x) * _pow(ax, p), l1 * x + l2 * x * ax + l3 * x * x * x)
     if ax >= delta:
         return _sgn(x) * _pow(ax, p)
     return l1 * x + l2 * x * ax + l3 * x * x * x
@@ -135,8 +111,6 @@ def _s_p_l(x, p, delta, l1, l2, l3):
 def _f_p_l(x, p, delta, l1, l2, l3):
     """f^p(x) = s^p'(x) of eq. (17) with precomputed coefficients."""
     ax = abs(x)
-    if p == 0.5:  # |x|^-0.5 at max(|x|, delta) > 0: no division by zero on the side not taken
-        return _select(ax >= delta, p * _pow(max(ax, delta), p - 1.0), l1 + 2.0 * l2 * ax + 3.0 * l3 * x * x)
     if ax >= delta:
         return p * _pow(ax, p - 1.0)
     return l1 + 2.0 * l2 * ax + 3.0 * l3 * x * x
