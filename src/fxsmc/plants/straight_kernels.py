@@ -102,7 +102,9 @@ def python_source(par) -> tuple[str, int]:
     for name, (args, make) in KERNELS.items():
         graph = make(arm)
         nodes += graph.size()
-        parts += ["", "@njit(cache=True, _nrt=False, error_model='numpy')", f"def {name}({args}):",
+        # fused multiply-adds as in the C backend (C_FLAGS)
+        parts += ["", "@njit(cache=True, _nrt=False, error_model='numpy', fastmath={'contract'})",
+                  f"def {name}({args}):",
                   *python_body(graph), "    return None" if not graph.checks else ""]
     return "\n".join(parts) + "\n", nodes
 
@@ -130,9 +132,12 @@ def _generator_stamp() -> str:
 
 #: the C backend's flags: the host's instruction set (AVX's three-operand encodings made the
 #: Panda's ABA a third smaller and the loop 0.89 times as long; Numba compiles for the host too),
-#: no contraction into fused multiply-adds (results stay those of the generic kernels' IEEE
-#: operations, to rounding); without -march=native where the compiler refuses it
-C_FLAGS = ("-O2", "-march=native", "-ffp-contract=off")
+#: products and sums contracted into fused multiply-adds where the host has them (round 4: the
+#: Panda's run on one loop 0.95 times as long; each fused a*b + c is rounded once instead of
+#: twice, so results move by rounding against the generic kernels and Pinocchio, which the tests
+#: hold at 1e-10; the two-link arm does not use these kernels); without -march=native where the
+#: compiler refuses it
+C_FLAGS = ("-O2", "-march=native", "-ffp-contract=fast")
 #: (flags, libraries) tried in order: with glibc's vector cos and sin (FX_SINCOS4), without them,
 #: without -march=native
 _C_ATTEMPTS = ((C_FLAGS + ("-DFXSMC_LIBMVEC",), ("-lmvec", "-lm")), (C_FLAGS, ("-lm",)),
