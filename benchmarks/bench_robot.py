@@ -12,7 +12,7 @@ its baseline measured in this run.
    Cholesky solve or by ABA through the plant's forward pointer;
    and where one step goes (round 3): the plant's four ABA, the law's model terms, the law, the
    loop, each part replaced in turn by a trivial function; the straight-line graphs' operations
-   by kind;
+   by kind; the C kernels with and without fused multiply-adds (round 4);
 3. a hand-written Numba RK4 loop over the generic kernels (what the loop costs without fxsmc's
    loop around it);
 4. a first FCFSMC run in a fresh process with an empty NUMBA_CACHE_DIR, straight-line and
@@ -372,6 +372,46 @@ def step_profile(robot, q0, steps, repeat=7) -> dict:
     return dict(zip(names, us))
 
 
+def contraction(robot, q0, steps, repeat=7) -> float:
+    """The Panda's run on one compiled loop (the default paths) with the C kernels as compiled now
+    (fused multiply-adds, ``-ffp-contract=fast``: round 4) and without contraction (round 3),
+    interleaved; returns the ratio of the two."""
+    from fxsmc import FCFSMC
+    from fxsmc.plants import straight_kernels as sk
+    from fxsmc.plugins import plant_functions
+    from fxsmc.references import sine_reference
+    from fxsmc.simulation.simulate import prepare_run
+
+    par = robot.params()
+    if sk.c_compiler() is None or robot.straight_kernels().backend != "c":
+        return float("nan")
+    unfused = tuple((tuple("-ffp-contract=off" if f.startswith("-ffp-contract") else f for f in flags), libs)
+                    for flags, libs in sk._C_ATTEMPTS)
+    off = sk._c_library(f"{sk.structure_hash(par)}_unfused", par, unfused)
+    ref = sine_reference([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8], [0.3, 0.2, 0.3, 0.2, 0.3, 0.2, 0.3],
+                         [1.0, 0.8, 1.2, 0.9, 1.1, 0.7, 1.3])
+    run = prepare_run(robot, FCFSMC(model=robot.nominal(), b0=15.0, m1=0.9, m2=1.1), ref, q0=q0, t_final=steps * DT,
+                      dt=DT)
+    base = run.system
+    # one structure: the same kernels serve the plant and the nominal model (inertias read at run time)
+    swap = lambda k: base._replace(plant=base.plant._replace(**plant_functions(k.terms, k.forward, k.model_terms)._asdict()),  # noqa: E731
+                                   model=base.model._replace(**plant_functions(k.terms, None, k.model_terms)._asdict()))
+    systems = {"fused multiply-adds (now)": base, "no contraction (round 3)": swap(off)}
+    best, finals = {name: np.inf for name in systems}, {}
+    for _ in range(repeat):
+        for name, system in systems.items():
+            sec, finals[name] = _timed_loop(robot, run, system, steps)
+            best[name] = min(best[name], sec)
+    print(f"\nthe C kernels with and without fused multiply-adds (round 4), {steps * DT:g} s at dt = {DT:g}, RK4, the "
+          f"default paths; thread CPU time per step, best of {repeat}, interleaved")
+    names = list(systems)
+    for name in names:
+        print(f"  {name:28s}{best[name] / steps * 1e6:7.3f} us/step   5 s run: {best[name] * 5.0 / (steps * DT):6.2f} s")
+    ratio = best[names[0]] / best[names[1]]
+    print(f"  ratio {ratio:.3f}; final q apart by {np.abs(finals[names[0]] - finals[names[1]]).max():.1e} rad")
+    return ratio
+
+
 def graph_operations(robot) -> None:
     """The robot's straight-line graphs (inertias read at run time, as the simulator's kernels):
     operations by kind after folding (round 3: where the ABA's time goes)."""
@@ -471,6 +511,7 @@ def main() -> None:
     projected = fcfsmc_engines(robot, q0.tolist(), steps)
     paths = loop_paths(robot, q0.tolist(), steps // 2)
     step_profile(robot, q0.tolist(), steps // 2)
+    fused = contraction(robot, q0.tolist(), steps // 2)
 
     compiled_loop(par, nominal.params(), q0.copy(), np.zeros(n), qd, 10, DT, work)  # compile
     t_compiled, _ = best_of(lambda: compiled_loop(par, nominal.params(), q0.copy(), np.zeros(n), qd, steps, DT, work), 3)
@@ -492,6 +533,7 @@ def main() -> None:
     print(f"  Panda FCFSMC 5 s, dt 1e-5     {projected['straight']:6.2f} s  (generic {projected['generic']:.2f})       goal <= 1 s")
     cpu = list(paths.values())
     print(f"    on one loop, CPU time: {cpu[-1]:.2f} s split law + ABA (the default) against {cpu[0]:.2f} s M0 formed + Cholesky")
+    print(f"    fused multiply-adds in the C kernels: {fused:.3f} x the step without contraction")
     print(f"  first run, empty cache        {first['straight-line'][0]:6.1f} s  (generic {first['generic'][0]:.1f})       goal <= 10 s")
     print(f"  fxsmc bounds, Panda, 2000     {bounds['straight-line']:6.2f} s  (generic {bounds['generic']:.2f})       goal <= 1 s")
 
