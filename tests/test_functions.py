@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from numba import njit
 
 from fxsmc import functions as F
 from fxsmc._validation import ParameterError
@@ -139,3 +140,23 @@ def test_validation_messages(call, message):
     with pytest.raises(ParameterError) as info:
         call()
     assert message in str(info.value)
+
+
+@njit(error_model="numpy")
+def _sqrt_all(x, out):
+    for i in range(x.size):
+        out[i] = F._sqrt(x[i])
+
+
+def test_sqrt_intrinsic_is_libm_sqrt_bit_for_bit():
+    """functions._sqrt (LLVM's llvm.sqrt.f64, which LLVM may speculate) against NumPy's sqrt over
+    600 decades, the subnormals, both zeros, inf, nan and a negative: the same bits, nan below 0."""
+    rng = np.random.default_rng(0)
+    x = rng.random(20000) * 10.0 ** rng.integers(-300, 300, 20000)
+    x = np.concatenate([x, [0.0, -0.0, 5e-324, 2.2250738585072014e-308, np.inf, np.nan, -1.0, -np.inf]])
+    out = np.empty_like(x)
+    _sqrt_all(x, out)
+    with np.errstate(invalid="ignore"):
+        expected = np.sqrt(x)
+    assert np.array_equal(out.view(np.int64)[:-3], expected.view(np.int64)[:-3])
+    assert np.isnan(out[-3:]).all()  # nan, -1, -inf
