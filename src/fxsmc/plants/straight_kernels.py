@@ -308,9 +308,10 @@ def _numba_module(key: str, par):
     return StraightKernels("numba", module.terms, module.forward, module.inverse, module.gravity, module.model_terms)
 
 
-def _c_library(key: str, par, attempts=_C_ATTEMPTS):
+def _c_library(key: str, par, attempts=None):
     """The C backend's kernels of ``par``, compiled with the first of ``attempts`` (flags,
-    libraries) that builds (another set under another key: benchmarks/bench_robot.py's A/B)."""
+    libraries) that builds: :data:`_C_ATTEMPTS` where None (another set under another key:
+    benchmarks/bench_robot.py's A/B)."""
     import ctypes
     import subprocess
 
@@ -325,7 +326,7 @@ def _c_library(key: str, par, attempts=_C_ATTEMPTS):
         source = folder / f"robot_{key}.c"
         _write_whole(source, text)
         tmp = _temporary(lib)
-        for flags, libs in attempts:
+        for flags, libs in _C_ATTEMPTS if attempts is None else attempts:
             done = subprocess.run([c_compiler(), *flags, "-fPIC", "-shared", "-o", str(tmp), str(source), *libs],
                                   capture_output=True, text=True)
             if done.returncode == 0:
