@@ -70,10 +70,57 @@ def test_a_kernel_called_with_constants_compiles_once_for_their_type(tmp_path, m
     assert [str(s) for s in constants_module.callee.signatures] == ["(float64, int64)", "(float64, bool)"]
 
 
+BOUND_MODULE = """from fxsmc._jit import bound_kernel, kernel
+
+@kernel
+def one(a):
+    return a + 1.0
+
+@kernel
+def two(a):
+    return a + 2.0
+
+def body(a):
+    return 10.0 * step(a)
+
+plus_one = bound_kernel(body, "plus_one", "10 (a + 1)", step=one)
+plus_two = bound_kernel(body, "plus_two", "10 (a + 2)", step=two)
+"""
+BOUND_SCRIPT = ("import bound_module as m; print(m.plus_one(1.0), m.plus_two(1.0), "
+                "sum(m.plus_one.stats.cache_hits.values()), sum(m.plus_two.stats.cache_hits.values()))")
+
+
+def test_bound_kernels_share_a_body_call_their_own_step_and_are_cached_apart(tmp_path):
+    """_jit.bound_kernel (the loop per integrator): each copy calls the kernel bound to it, and
+    each has its own disk cache (one cache index per qualified name: a shared one would serve
+    plus_one's code for plus_two in the second process)."""
+    (tmp_path / "bound_module.py").write_text(BOUND_MODULE)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": str(tmp_path)}
+
+    def run():
+        out = subprocess.run([sys.executable, "-c", BOUND_SCRIPT], env=env, capture_output=True, text=True, check=True,
+                             cwd=tmp_path).stdout.split()
+        return float(out[0]), float(out[1]), int(out[2]), int(out[3])
+
+    assert run() == (20.0, 30.0, 0, 0)  # compiled
+    assert run() == (20.0, 30.0, 1, 1)  # both loaded from the cache, each its own
+
+
+def test_a_first_run_compiles_the_loop_of_its_integrator_only():
+    """simulate picks the loop compiled for the run's integrator (_loop.fixed_step_loop), so a
+    first RK4 run compiles neither Euler's loop nor the run-time choice of the two."""
+    script = ("from fxsmc import FCFSMC, TwoLinkArm, simulate; from fxsmc.simulation import _loop; "
+              "simulate(TwoLinkArm(), FCFSMC(), q0=[1.0, 1.5], t_final=1e-3, dt=1e-4); "
+              "print(*(len(k.signatures) for k in (_loop.run_fixed_rk4, _loop.run_fixed_euler, _loop.run_fixed)))")
+    # the package's cache as it is (warm: a load, which counts as a signature too; cold: a compile)
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["1", "0", "0"]
+
+
 def test_the_loop_is_compiled_once_for_single_runs_and_the_generic_batch():
-    """The generic batch engine calls run_fixed(..., 0, ...) from compiled code: the same one
-    signature of plain types as simulate's call from Python (it was one more, the whole loop
-    compiled again), and the same numbers."""
+    """The generic batch engine calls run_fixed(..., 0, ...) from compiled code, which calls the
+    loop of the run's integrator: the same one signature of plain types as simulate's call from
+    Python (it was one more, the whole loop compiled again), and the same numbers."""
     import numpy as np
     from numba.core import types
 
@@ -85,8 +132,10 @@ def test_the_loop_is_compiled_once_for_single_runs_and_the_generic_batch():
     batch = simulate_batch(arm, SFSMC(), paper_reference(), q0s=np.array([[1.0, 1.5], [1.1, 1.4]]), t_final=2e-3,
                            dt=1e-4, sensor=Sensor(noise_q=1e-6, seed=3))
     assert batch.status.tolist() == ["ok", "ok"] and single.status == "ok"
-    assert len(_loop.run_fixed.signatures) == 1, _loop.run_fixed.signatures
-    assert not any(isinstance(a, types.Literal) for a in _loop.run_fixed.signatures[0])
+    for loop in (_loop.run_fixed, _loop.run_fixed_rk4):
+        assert len(loop.signatures) == 1, loop.signatures
+        assert not any(isinstance(a, types.Literal) for a in loop.signatures[0])
+    assert _loop.run_fixed_rk4.signatures == _loop.run_fixed.signatures
     # the batch's run 0 is the single run (same start, same noise stream)
     assert batch.mae[0] == single.metrics.mae and batch.torque_max[0].tolist() == single.metrics.torque_max
 

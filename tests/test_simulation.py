@@ -155,10 +155,11 @@ def test_runs_with_other_parameters_reuse_the_compiled_loop(arm):
     from fxsmc import NFTSMC, FixedTSMC
     from fxsmc.simulation import _loop
 
-    before = len(_loop.run_fixed.signatures)
+    loops = (_loop.run_fixed_rk4, _loop.run_fixed_euler)
+    before = [len(loop.signatures) for loop in loops]
     a = simulate(arm, FCFSMC(K0=1.0), q0=Q0, t_final=0.02, dt=1e-4)
     b = simulate(TwoLinkArm(m2=2.0), FCFSMC(K0=3.0, M0="scalar"), q0=Q0, t_final=0.02, dt=1e-4, integrator="euler")
     assert not np.allclose(a.tau[-1], b.tau[-1])
     for law in (FixedTSMC(), SFSMC(), NFTSMC(), PDGravity(), OpenLoop(torque=1.0)):
         simulate(arm, law, q0=Q0, t_final=0.01, dt=1e-4)
-    assert len(_loop.run_fixed.signatures) == max(before, 1)
+    assert [len(loop.signatures) for loop in loops] == [max(b, 1) for b in before]

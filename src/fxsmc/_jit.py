@@ -41,6 +41,7 @@ from __future__ import annotations
 import hashlib
 import sys
 from pathlib import Path
+from types import FunctionType
 
 import numba
 import numpy
@@ -139,6 +140,32 @@ def generated_kernel(source: str, name: str, namespace: dict, origin: str, doc: 
     if inline:
         return njit(_nrt=False, inline="always")(fn)
     return njit(_nrt=False, nogil=True)(fn)
+
+
+class _BoundGlobals(dict):
+    """A function's globals with some names bound to other objects, every other name looked up in
+    its module's globals when it is used (so a module global replaced later is still seen)."""
+
+    def __init__(self, module_globals: dict, bindings: dict):
+        super().__init__(bindings, __name__=module_globals["__name__"], __builtins__=module_globals["__builtins__"])
+        self.module_globals = module_globals
+
+    def __missing__(self, name):
+        return self.module_globals[name]
+
+
+def bound_kernel(fn, name: str, doc: str, **bindings):
+    """A kernel (:func:`kernel`, disk-cached) of a copy of the plain function ``fn`` under the name
+    ``name``, in which the globals named in ``bindings`` are those objects: one body compiled into
+    several kernels that differ in the kernels it calls (the fixed-step loop and its integrator's
+    step), each a global of its copy, so that a call to it is compiled like a call to any global
+    kernel (inlined if that one is inlined) and nothing compiles that a kernel does not call.
+    Its own qualified name keeps its disk cache apart from the other copies'."""
+    copy = FunctionType(fn.__code__, _BoundGlobals(fn.__globals__, bindings), name, fn.__defaults__, fn.__closure__)
+    copy.__qualname__ = name
+    copy.__module__ = fn.__module__
+    copy.__doc__ = doc
+    return kernel(copy)
 
 
 def is_cached(dispatcher) -> bool:

@@ -15,7 +15,7 @@ that no kernel is compiled by both: on a machine whose cores are all busy the tw
 core and a duplicate would cost its whole compile time (measured: a full ``fxsmc reproduce`` at
 load 5 on 2 cores, 190 s in one process, 335 s with both compiling the lanes).
 
-It starts only where it can help: at least two cores, and the loop (``run_fixed``) not yet in
+It starts only where it can help: at least two cores, and the loop (``run_fixed_rk4``) not yet in
 the cache for these sources. ``FXSMC_WARMUP=0`` turns it off.
 
     python -m fxsmc.experiments._warmup --m0 nominal fixed-time:0 fixed-time:1
@@ -48,7 +48,7 @@ def cache_is_cold() -> bool:
     from .._jit import is_cached
     from ..simulation import _loop
 
-    return not is_cached(_loop.run_fixed)
+    return not is_cached(_loop.run_fixed_rk4)
 
 
 class Warmup:

@@ -36,8 +36,9 @@ import math
 import numba
 from numba import njit
 
-from .._jit import inline_kernel, kernel
-from .._kinds import INTEGRATOR_EULER, STATUS_LIMIT, STATUS_MAX_STEPS, STATUS_NONFINITE, STATUS_OK, STATUS_SINGULAR
+from .._jit import bound_kernel, inline_kernel, kernel
+from .._kinds import (INTEGRATOR_EULER, INTEGRATOR_RK4, STATUS_LIMIT, STATUS_MAX_STEPS, STATUS_NONFINITE, STATUS_OK,
+                      STATUS_SINGULAR)
 from ..metrics import control_update, metrics_update
 from ..plugins import IN, OUT
 from ._block_actuator import delay_and_noise
@@ -148,18 +149,16 @@ _step_rk4_torque_loop = explicit_step("_step_rk4_torque_loop", RK4_C, RK4_A, RK4
                                       rows=STATE.size, slopes=_slopes_torque_loop, inline=False)
 
 
-@inline_kernel
-def _fixed_step_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out, step_rk4, step_euler):
+def _fixed_step_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
     """Samples k_begin <= k < k_end of a fixed-step run (n_steps steps, n_steps + 1 samples), each
-    step by ``step_rk4`` or ``step_euler`` (the integrator of ``cfg``); ``x`` is advanced in place,
-    ``ws`` carries the held control between calls. Returns (status, next k); on a non-OK status the
+    step by the global ``step`` (bound per kernel by :func:`_loop_kernel`: one integrator over one
+    state layout); ``x`` is advanced in place, ``ws`` carries the held control between calls. Returns (status, next k); on a non-OK status the
     state that failed is not recorded and the run stops."""
     n = x.shape[1]
     t0, dt = cfg.t0, cfg.dt
     ctrl_every = cfg.ctrl_every
     keep = cfg.keep_every
     limit = cfg.divergence_limit
-    method = cfg.integrator
     threshold = cfg.threshold
     lag = cfg.lag_rate
     tau_max = sys_.tau_max
@@ -191,11 +190,7 @@ def _fixed_step_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out, step_r
         to_keep -= 1
         if k == n_steps:
             return STATUS_OK, k + 1
-        if method == INTEGRATOR_EULER:
-            ok = step_euler(sys_, t, dt, x, tau_in, lag, ws)
-        else:
-            ok = step_rk4(sys_, t, dt, x, tau_in, lag, ws)
-        if not ok:
+        if not step(sys_, t, dt, x, tau_in, lag, ws):
             return STATUS_SINGULAR, k + 1
         status = _check_state(x, limit)
         if status != STATUS_OK:
@@ -203,33 +198,62 @@ def _fixed_step_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out, step_r
     return STATUS_OK, k_end
 
 
-_TORQUE_LOOP_ROWS = STATE.size
+def _loop_kernel(step, name: str, what: str):
+    """:func:`_fixed_step_loop` compiled with ``step`` as its step (``_jit.bound_kernel``)."""
+    return bound_kernel(_fixed_step_loop, name, f"{_fixed_step_loop.__doc__.splitlines()[0]} ({what}).", step=step)
 
-# One compiled loop per state layout, chosen by the caller (fixed_step_loop): the torque loop's
-# steps compiled into the plain loop too made every first run compile them (a quarter of a two-link
-# first run's compile time, docs/performance.md) although only a torque loop calls them.
+
+# One compiled loop per integrator and state layout, chosen by the driver (fixed_step_loop), so a
+# first run compiles its own integrator's step only: the torque loop's steps compiled into the
+# plain loop made every first run compile them (a quarter of a two-link first run's compile time),
+# and Euler's step beside RK4's, with the loop inlined into its kernel (a second copy of its whole
+# IR, Numba copying an inlined callee's IR block by block), cost a first RK4 run 3 s of CPU
+# (docs/performance.md, "Compile time (round 4)"). Inlined, as before: the step into the loop,
+# the stage right-hand side into the step (called, they cost 20-100 % of the warm run time).
+run_fixed_rk4 = _loop_kernel(_step_rk4, "run_fixed_rk4", "RK4 over the rows q, q̇")
+run_fixed_euler = _loop_kernel(_step_euler, "run_fixed_euler", "semi-implicit Euler over the rows q, q̇")
+run_fixed_rk4_torque_loop = _loop_kernel(_step_rk4_torque_loop, "run_fixed_rk4_torque_loop",
+                                         "RK4 over the rows q, q̇, τ_a")
+run_fixed_euler_torque_loop = _loop_kernel(_step_euler_torque_loop, "run_fixed_euler_torque_loop",
+                                           "semi-implicit Euler over the rows q, q̇, τ_a")
+
+_TORQUE_LOOP_ROWS = STATE.size
 
 
 @kernel
 def run_fixed(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
-    """:func:`_fixed_step_loop` over the rows q, q̇ (no torque loop: x has 2 rows)."""
+    """:func:`_fixed_step_loop` over the rows q, q̇ (no torque loop: x has 2 rows) with the
+    integrator of ``cfg``: for a caller that chooses it at run time (the generic batch)."""
     if x.shape[0] != ST.tau_a:
         raise ValueError("run_fixed integrates q and q̇ only; a state with a torque loop's row needs run_fixed_torque_loop")
-    return _fixed_step_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out, _step_rk4, _step_euler)
+    if cfg.integrator == INTEGRATOR_EULER:
+        return run_fixed_euler(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out)
+    return run_fixed_rk4(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out)
 
 
 @kernel
 def run_fixed_torque_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
-    """:func:`_fixed_step_loop` over the rows q, q̇, τ_a (a torque loop of finite bandwidth)."""
+    """:func:`_fixed_step_loop` over the rows q, q̇, τ_a (a torque loop of finite bandwidth) with
+    the integrator of ``cfg``."""
     if x.shape[0] != _TORQUE_LOOP_ROWS:
         raise ValueError("run_fixed_torque_loop needs the rows q, q̇ and the torque loop's τ_a")
-    return _fixed_step_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out, _step_rk4_torque_loop,
-                            _step_euler_torque_loop)
+    if cfg.integrator == INTEGRATOR_EULER:
+        return run_fixed_euler_torque_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out)
+    return run_fixed_rk4_torque_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out)
 
 
-def fixed_step_loop(rows: int):
-    """The compiled fixed-step loop for a state of ``rows`` rows (:data:`._system.STATE`)."""
-    return run_fixed_torque_loop if rows > ST.tau_a else run_fixed
+_LOOPS = {(False, INTEGRATOR_RK4): run_fixed_rk4, (False, INTEGRATOR_EULER): run_fixed_euler,
+          (True, INTEGRATOR_RK4): run_fixed_rk4_torque_loop, (True, INTEGRATOR_EULER): run_fixed_euler_torque_loop}
+
+
+def fixed_step_loop(rows: int, integrator: int | None = None):
+    """The compiled fixed-step loop for a state of ``rows`` rows (:data:`._system.STATE`) and the
+    integrator code ``integrator`` (``_kinds``; None: the one that takes it from the Config at run
+    time, which compiles both)."""
+    torque_loop = rows > ST.tau_a
+    if integrator is None:
+        return run_fixed_torque_loop if torque_loop else run_fixed
+    return _LOOPS[torque_loop, integrator]
 
 
 # ----------------------------------------------------------------------------------------------
