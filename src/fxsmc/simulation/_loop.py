@@ -209,7 +209,7 @@ def _loop_kernel(step, name: str, what: str):
 # and Euler's step beside RK4's, with the loop inlined into its kernel (a second copy of its whole
 # IR, Numba copying an inlined callee's IR block by block), cost a first RK4 run 3 s of CPU
 # (docs/performance.md, "Compile time (round 4)"). Inlined, as before: the step into the loop,
-# the stage right-hand side into the step (called, they cost 20-100 % of the warm run time).
+# the stage right-hand side into the step (called, they cost 20 % and 140 % of the warm RK4 run).
 run_fixed_rk4 = _loop_kernel(_step_rk4, "run_fixed_rk4", "RK4 over the rows q, q̇")
 run_fixed_euler = _loop_kernel(_step_euler, "run_fixed_euler", "semi-implicit Euler over the rows q, q̇")
 run_fixed_rk4_torque_loop = _loop_kernel(_step_rk4_torque_loop, "run_fixed_rk4_torque_loop",

@@ -104,3 +104,10 @@ def new_workspace(n, model_work, plant_work, delay):
         np.zeros((n, n)), np.zeros((n, n)), np.zeros((6, n)), np.zeros((MAX_STAGES, _STATE_ROWS, n)),
         np.zeros((_STATE_ROWS, n)), np.zeros((8, n)), np.zeros((delay + 1, n)),
     )
+
+
+def workspace(n, model_work, plant_work, delay) -> Workspace:
+    """:func:`new_workspace` run by the interpreter, for a driver that allocates once per run
+    (:func:`~.simulate.simulate`): the same zeroed buffers, without compiling the allocation (a
+    first run's 0.3-0.7 s of CPU, docs/performance.md, "Compile time (round 4)")."""
+    return new_workspace.py_func(n, model_work, plant_work, delay)

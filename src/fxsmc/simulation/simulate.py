@@ -21,7 +21,7 @@ from .._kinds import (INTEGRATOR_DOPRI5, INTEGRATOR_EULER, INTEGRATOR_RK4, STATU
                       STATUS_TORQUE_NONFINITE, VELOCITY_DIFFERENCE, VELOCITY_TRUE)
 from . import _loop
 from ._noise import stream_key
-from ._system import RECORD, STATE, Config, System, new_workspace, record_width
+from ._system import RECORD, STATE, Config, System, record_width, workspace
 from .actuator import Actuator
 from .checks import check_run, check_signal
 from .result import SimulationDiverged, SimulationResult
@@ -191,7 +191,7 @@ def simulate(
                       max_steps=max_steps, divergence_limit=divergence_limit, t0=t0, actuator=actuator)
     system, cfg, x, n_samples = run.system, run.cfg, run.x0.copy(), run.n_samples
     n = plant.n
-    ws = new_workspace(n, controller.model.workspace_size(), plant.workspace_size(), cfg.delay)
+    ws = workspace(n, controller.model.workspace_size(), plant.workspace_size(), cfg.delay)
     acc = new_accumulator(n)
     out = np.zeros((n_samples // keep_every + 1, record_width(n)))
     info = dict(run.info)
