@@ -36,7 +36,7 @@ import math
 import numba
 from numba import njit
 
-from .._jit import bound_kernel, inline_kernel, kernel
+from .._jit import _inlined, bound_kernel, inline_kernel, kernel
 from .._kinds import (INTEGRATOR_EULER, INTEGRATOR_RK4, STATUS_LIMIT, STATUS_MAX_STEPS, STATUS_NONFINITE, STATUS_OK,
                       STATUS_SINGULAR)
 from ..metrics import control_update, metrics_update
@@ -135,7 +135,7 @@ def _semi_implicit_euler(slopes, rows, inline):
         return True
 
     # compiled into, and cached with, run_fixed
-    return njit(_nrt=False, inline="always")(step) if inline else njit(_nrt=False, nogil=True)(step)
+    return _inlined(step) if inline else njit(_nrt=False, nogil=True)(step)
 
 
 _step_euler = _semi_implicit_euler(_slopes_ideal, 2, inline=True)
