@@ -117,6 +117,39 @@ def test_a_first_run_compiles_the_loop_of_its_integrator_only():
     assert out.split() == ["1", "0", "0"]
 
 
+NESTED_MODULE = """from fxsmc._jit import inline_kernel, kernel
+
+@inline_kernel
+def inner(a):
+    return 2.0 * a
+
+@inline_kernel
+def outer(a):
+    return inner(a) + 1.0
+
+@kernel
+def top(a):
+    return outer(a)
+"""
+
+
+def test_inlined_kernels_are_inlined_into_the_kernel_not_into_each_other(tmp_path, monkeypatch):
+    """_jit.inline_kernel's cost model: inline into the kernel being compiled (both levels end up
+    in it, neither is compiled on its own), never into another inlined kernel's body."""
+    from numba.core.compiler import run_frontend
+
+    from fxsmc._jit import _into_kernels
+
+    (tmp_path / "nested_module.py").write_text(NESTED_MODULE)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import nested_module as m
+
+    assert m.top(3.0) == 7.0
+    assert m.inner.signatures == [] and m.outer.signatures == []  # both inlined into top
+    assert _into_kernels(None, run_frontend(m.top.py_func), None)
+    assert not _into_kernels(None, run_frontend(m.outer.py_func), None)
+
+
 def test_the_loop_is_compiled_once_for_single_runs_and_the_generic_batch():
     """The generic batch engine calls run_fixed(..., 0, ...) from compiled code, which calls the
     loop of the run's integrator: the same one signature of plain types as simulate's call from
