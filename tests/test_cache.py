@@ -165,10 +165,12 @@ def test_the_loop_is_compiled_once_for_single_runs_and_the_generic_batch():
     batch = simulate_batch(arm, SFSMC(), paper_reference(), q0s=np.array([[1.0, 1.5], [1.1, 1.4]]), t_final=2e-3,
                            dt=1e-4, sensor=Sensor(noise_q=1e-6, seed=3))
     assert batch.status.tolist() == ["ok", "ok"] and single.status == "ok"
-    for loop in (_loop.run_fixed, _loop.run_fixed_rk4):
-        assert len(loop.signatures) == 1, loop.signatures
-        assert not any(isinstance(a, types.Literal) for a in loop.signatures[0])
-    assert _loop.run_fixed_rk4.signatures == _loop.run_fixed.signatures
+    # simulate's call from Python: one signature of plain types
+    assert len(_loop.run_fixed_rk4.signatures) == 1, _loop.run_fixed_rk4.signatures
+    assert not any(isinstance(a, types.Literal) for a in _loop.run_fixed_rk4.signatures[0])
+    # the batch's call from compiled code: the same types (none in this process when the batch
+    # kernel came from the disk cache, which holds run_fixed linked into it)
+    assert _loop.run_fixed.signatures in ([], _loop.run_fixed_rk4.signatures), _loop.run_fixed.signatures
     # the batch's run 0 is the single run (same start, same noise stream)
     assert batch.mae[0] == single.metrics.mae and batch.torque_max[0].tolist() == single.metrics.torque_max
 

@@ -36,7 +36,7 @@ import math
 import numba
 from numba import njit
 
-from .._jit import _inlined, bound_kernel, inline_kernel, kernel
+from .._jit import bound_kernel, inline_kernel, inlined, kernel
 from .._kinds import (INTEGRATOR_EULER, INTEGRATOR_RK4, STATUS_LIMIT, STATUS_MAX_STEPS, STATUS_NONFINITE, STATUS_OK,
                       STATUS_SINGULAR)
 from ..metrics import control_update, metrics_update
@@ -135,7 +135,7 @@ def _semi_implicit_euler(slopes, rows, inline):
         return True
 
     # compiled into, and cached with, run_fixed
-    return _inlined(step) if inline else njit(_nrt=False, nogil=True)(step)
+    return inlined(step) if inline else njit(_nrt=False, nogil=True)(step)
 
 
 _step_euler = _semi_implicit_euler(_slopes_ideal, 2, inline=True)
@@ -152,8 +152,9 @@ _step_rk4_torque_loop = explicit_step("_step_rk4_torque_loop", RK4_C, RK4_A, RK4
 def _fixed_step_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
     """Samples k_begin <= k < k_end of a fixed-step run (n_steps steps, n_steps + 1 samples), each
     step by the global ``step`` (bound per kernel by :func:`_loop_kernel`: one integrator over one
-    state layout); ``x`` is advanced in place, ``ws`` carries the held control between calls. Returns (status, next k); on a non-OK status the
-    state that failed is not recorded and the run stops."""
+    state layout); ``x`` is advanced in place, ``ws`` carries the held control between calls.
+    Returns (status, next k); on a non-OK status the state that failed is not recorded and the run
+    stops."""
     n = x.shape[1]
     t0, dt = cfg.t0, cfg.dt
     ctrl_every = cfg.ctrl_every
@@ -190,7 +191,7 @@ def _fixed_step_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
         to_keep -= 1
         if k == n_steps:
             return STATUS_OK, k + 1
-        if not step(sys_, t, dt, x, tau_in, lag, ws):
+        if not step(sys_, t, dt, x, tau_in, lag, ws):  # noqa: F821 (the step bound to this copy)
             return STATUS_SINGULAR, k + 1
         status = _check_state(x, limit)
         if status != STATUS_OK:
