@@ -21,7 +21,7 @@ from .._kinds import (INTEGRATOR_DOPRI5, INTEGRATOR_EULER, INTEGRATOR_RK4, STATU
                       STATUS_TORQUE_NONFINITE, VELOCITY_DIFFERENCE, VELOCITY_TRUE)
 from . import _loop
 from ._noise import stream_key
-from ._system import RECORD, STATE, Config, System, new_workspace, record_width
+from ._system import RECORD, STATE, Config, System, record_width, workspace
 from .actuator import Actuator
 from .checks import check_run, check_signal
 from .result import SimulationDiverged, SimulationResult
@@ -191,7 +191,7 @@ def simulate(
                       max_steps=max_steps, divergence_limit=divergence_limit, t0=t0, actuator=actuator)
     system, cfg, x, n_samples = run.system, run.cfg, run.x0.copy(), run.n_samples
     n = plant.n
-    ws = new_workspace(n, controller.model.workspace_size(), plant.workspace_size(), cfg.delay)
+    ws = workspace(n, controller.model.workspace_size(), plant.workspace_size(), cfg.delay)
     acc = new_accumulator(n)
     out = np.zeros((n_samples // keep_every + 1, record_width(n)))
     info = dict(run.info)
@@ -209,7 +209,7 @@ def simulate(
         chunks = 40 if progress else 1
         bounds = np.linspace(0, n_samples, chunks + 1).astype(np.int64)
         code, done = STATUS_OK, 0
-        loop = _loop.fixed_step_loop(x.shape[0])
+        loop = _loop.fixed_step_loop(x.shape[0], cfg.integrator)  # compiles this integrator only
         for a, b in zip(bounds[:-1], bounds[1:]):
             code, done = loop(system, cfg, int(a), int(b), n_steps, x, ws, acc, out)
             if progress:
