@@ -39,8 +39,9 @@ from ..plants.two_link_kernel import two_link_accel, two_link_scalars
 from ..metrics import (ABS_E, CHAT_COUNT, CHAT_PREV, CHAT_SUM, COUNT, CTRL_COUNT, ENERGY_INT, ENERGY_SUM, JUMP,
                        JUMP_T, LAST_T, N_BLOCKS, PREV, SAT, SETTLE, TMAX, TMIN, TV)
 from ..signals import signal_eval
+from ._lane_stages import LANES, lane_euler, lane_step
+from .tableaus import RK4_A, RK4_B, RK4_B_DENOMINATOR, RK4_C
 
-LANES = 8
 #: the arm parameters in the order _forward takes them
 ARM = ("l1", "l2", "m1", "m2", "I1", "I2", "g")
 #: the law's scalars as the lanes read them (:func:`law_vector` packs them; ``LW.p`` is a constant)
@@ -179,32 +180,47 @@ def _law_lanes(half, fcfsm, Z, nomt, lpt, Gt, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2
 
 
 @_lane
-def _stage(Z, src, krow, h, d1, d2):
-    """One integrator stage on every lane: slopes at the state in rows src (constants after
-    inlining, so the loop vectorises) into rows krow, and the next stage state X + h slope."""
+def _arm_inputs(ctx, t):
+    """The stage's input besides the state: τ_d(t) of both joints (zero without a disturbance)."""
+    dist_kind, dist_par, dist = ctx
+    if dist_kind != 0:
+        signal_eval(dist_kind, dist_par, t, dist[0], dist[1], dist[2])
+    return dist[0, 0], dist[0, 1]
+
+
+@_lane
+def _arm_begin(ctx, inp, Z, src, first):
+    """Nothing over all lanes at once: the arm's slopes are per lane."""
+
+
+@_lane
+def _arm_slopes(ctx, inp, Z, src, groups, i, l):
+    """(q̇1, q̇2, q̈1, q̈2) of lane l at the state in rows src of Z, under the held torque plus
+    τ_d (``inp``); a mass matrix that is not positive definite clears the lane's ok row."""
     L = LANES
-    for l in range(L):
-        qa, qb = Z[(src + 0) * L + l], Z[(src + 1) * L + l]
-        wa, wb = Z[(src + 2) * L + l], Z[(src + 3) * L + l]
-        good, a1, a2 = _forward(Z[(_P + 0) * L + l], Z[(_P + 1) * L + l], Z[(_P + 2) * L + l], Z[(_P + 3) * L + l],
-                                Z[(_P + 4) * L + l], Z[(_P + 5) * L + l], Z[(_P + 6) * L + l], qa, qb, wa, wb,
-                                Z[(_HELD + 0) * L + l] + d1, Z[(_HELD + 1) * L + l] + d2)
-        Z[_OK * L + l] = Z[_OK * L + l] if good else 0.0
-        Z[(krow + 0) * L + l] = wa
-        Z[(krow + 1) * L + l] = wb
-        Z[(krow + 2) * L + l] = a1
-        Z[(krow + 3) * L + l] = a2
-        Z[(_S + 0) * L + l] = Z[(_X + 0) * L + l] + h * wa
-        Z[(_S + 1) * L + l] = Z[(_X + 1) * L + l] + h * wb
-        Z[(_S + 2) * L + l] = Z[(_X + 2) * L + l] + h * a1
-        Z[(_S + 3) * L + l] = Z[(_X + 3) * L + l] + h * a2
+    qa, qb = Z[(src + 0) * L + l], Z[(src + 1) * L + l]
+    wa, wb = Z[(src + 2) * L + l], Z[(src + 3) * L + l]
+    good, a1, a2 = _forward(Z[(_P + 0) * L + l], Z[(_P + 1) * L + l], Z[(_P + 2) * L + l], Z[(_P + 3) * L + l],
+                            Z[(_P + 4) * L + l], Z[(_P + 5) * L + l], Z[(_P + 6) * L + l], qa, qb, wa, wb,
+                            Z[(_HELD + 0) * L + l] + inp[0], Z[(_HELD + 1) * L + l] + inp[1])
+    Z[_OK * L + l] = Z[_OK * L + l] if good else 0.0
+    return wa, wb, a1, a2
+
+
+# the arm's state is one group of 4 rows (q1, q2, q̇1, q̇2); the steps are generated from the
+# tableaus (._lane_stages), in the fused form, over the kernels above
+_step_rk4 = lane_step("_step_rk4", RK4_C, RK4_A, RK4_B, RK4_B_DENOMINATOR, 4, _arm_inputs, _arm_begin, _arm_slopes,
+                      one_group=True)
+_step_euler = lane_euler("_step_euler", 4, _arm_inputs, _arm_begin, _arm_slopes, one_group=True)
 
 
 @_cached
-@njit(_nrt=True, error_model="numpy")
+@njit(_nrt=False, error_model="numpy", nogil=True)
 def _block(arm, first, runs_total, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max, cfg, x0, accs, codes,
-           done):
-    """Runs first .. first + LANES - 1 (the last lanes repeat the last run past the end)."""
+           done, Z, ref, dist, run_of, alive):
+    """Runs first .. first + LANES - 1 (the last lanes repeat the last run past the end); the
+    buffers after ``done`` are this block's own (:func:`run_lanes` allocates them: no reference
+    counting in the loop, whose inlined kernels pass arrays and tuples of them around)."""
     L = LANES
     n = 2
     size = N_BLOCKS * n
@@ -213,9 +229,6 @@ def _block(arm, first, runs_total, nom, lp, G, ref_kind, ref_par, dist_kind, dis
     n_steps = n_samples - 1
     euler = cfg.integrator == INTEGRATOR_EULER
     width = accs.shape[1]
-    Z = np.zeros((_A + width) * L)
-    run_of = np.empty(L, dtype=np.int64)
-    alive = np.ones(L, dtype=np.bool_)
     for l in range(L):
         r = min(first + l, runs_total - 1)
         run_of[l] = r
@@ -229,8 +242,6 @@ def _block(arm, first, runs_total, nom, lp, G, ref_kind, ref_par, dist_kind, dis
         Z[_OK * L + l] = 1.0
         for j in range(width):
             Z[(_A + j) * L + l] = accs[r, j]
-    ref = np.zeros((3, 2))
-    dist = np.zeros((3, 2))
     tm1, tm2 = tau_max[0], tau_max[1]
     nomt = (nom[0], nom[1], nom[2], nom[3], nom[4], nom[5], nom[6])
     lpt = (lp[LW.fcfsm], lp[LW.p], lp[LW.q], lp[LW.delta], lp[LW.r], lp[LW.l1], lp[LW.l2], lp[LW.l3], lp[LW.gamma],
@@ -320,28 +331,10 @@ def _block(arm, first, runs_total, nom, lp, G, ref_kind, ref_par, dist_kind, dis
                     _finish(Z, accs, codes, done, run_of, alive, l, STATUS_OK, k + 1)
             return
         # integrate with the held torque (plus the disturbance at each stage)
-        if dist_kind != 0:
-            signal_eval(dist_kind, dist_par, t, dist[0], dist[1], dist[2])
-        _stage(Z, _X, _K, 0.5 * dt, dist[0, 0], dist[0, 1])
-        if not euler:
-            if dist_kind != 0:
-                signal_eval(dist_kind, dist_par, t + 0.5 * dt, dist[0], dist[1], dist[2])
-            _stage(Z, _S, _K + 4, 0.5 * dt, dist[0, 0], dist[0, 1])
-            _stage(Z, _S, _K + 8, dt, dist[0, 0], dist[0, 1])
-            if dist_kind != 0:
-                signal_eval(dist_kind, dist_par, t + dt, dist[0], dist[1], dist[2])
-            _stage(Z, _S, _K + 12, dt, dist[0, 0], dist[0, 1])
         if euler:
-            for l in range(L):
-                Z[(_X + 2) * L + l] += dt * Z[(_K + 2) * L + l]
-                Z[(_X + 3) * L + l] += dt * Z[(_K + 3) * L + l]
-                Z[(_X + 0) * L + l] += dt * Z[(_X + 2) * L + l]
-                Z[(_X + 1) * L + l] += dt * Z[(_X + 3) * L + l]
+            _step_euler((dist_kind, dist_par, dist), Z, _X, Z, _S, Z, _K, 1, t, dt)
         else:
-            for l in range(L):
-                for j in range(4):
-                    Z[(_X + j) * L + l] += dt / 6.0 * (Z[(_K + j) * L + l] + 2.0 * Z[(_K + 4 + j) * L + l]
-                                                       + 2.0 * Z[(_K + 8 + j) * L + l] + Z[(_K + 12 + j) * L + l])
+            _step_rk4((dist_kind, dist_par, dist), Z, _X, Z, _S, Z, _K, 1, t, dt)
         for l in range(L):
             if alive[l]:
                 if Z[_OK * L + l] == 0.0:
@@ -386,9 +379,11 @@ def run_lanes(arm, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max, 
     """Every run of a batch, LANES at a time, blocks in parallel."""
     runs = x0.shape[0]
     blocks = (runs + LANES - 1) // LANES
+    width = accs.shape[1]
     for b in prange(blocks):
         _block(arm, b * LANES, runs, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max, cfg, x0, accs, codes,
-               done)
+               done, np.zeros((_A + width) * LANES), np.zeros((3, 2)), np.zeros((3, 2)), np.empty(LANES, dtype=np.int64),
+               np.ones(LANES, dtype=np.bool_))
 
 
 def law_vector(controller) -> np.ndarray:

@@ -39,7 +39,8 @@ from ..metrics import control_update, metrics_update
 from ..plants.straight_lanes import FT, TT
 from ..signals import signal_eval
 from ._lanes import LANES, LW, lane_state_status
-from .tableaus import EULER_B, EULER_B_DENOMINATOR, RK4_A, RK4_B, RK4_B_DENOMINATOR, RK4_C, RK4_STAGES
+from ._lane_stages import lane_euler, lane_step
+from .tableaus import RK4_A, RK4_B, RK4_B_DENOMINATOR, RK4_C, RK4_STAGES
 
 #: rows of the law's lane table, per joint: s, (K1 F^p + K2 H^q) ė, τ0, τ1
 LAW_S, LAW_V, LAW_T0, LAW_T1 = 0, 1, 2, 3
@@ -52,74 +53,53 @@ def _inline(fn):
 
 
 @_inline
-def _slopes(kf, Zf, ft, src, K, stage, held, t, dist_kind, dist_par, dist):
-    """Stage ``stage``'s slopes (q̇, q̈) of the lane state ``src`` (rows q then q̇) into K under the
-    held torque plus τ_d(t); a pivot of ABA that is not positive clears the lane's ok row."""
+def _robot_inputs(ctx, t):
+    """The stage's input besides the state: the held torque plus τ_d(t) into the rows f of ABA's
+    table (once per node of the tableau)."""
+    kf, Zf, ft, held, dist_kind, dist_par, dist = ctx
     L = LANES
     n = dist.shape[1]
-    fq, fdq, ff, fddq = ft[FT.q], ft[FT.dq], ft[FT.f], ft[FT.ddq]
-    base = stage * 2 * n
+    f = ft[FT.f]
     if dist_kind != SIGNAL_ZERO:
         signal_eval(dist_kind, dist_par, t, dist[0], dist[1], dist[2])
         for i in range(n):
             d = dist[0, i]
             for l in range(L):
-                Zf[(ff + i) * L + l] = held[i * L + l] + d
+                Zf[(f + i) * L + l] = held[i * L + l] + d
     else:
         for i in range(n):
             for l in range(L):
-                Zf[(ff + i) * L + l] = held[i * L + l]
-    for i in range(n):
-        for l in range(L):
-            Zf[(fq + i) * L + l] = src[i * L + l]
-            Zf[(fdq + i) * L + l] = src[(n + i) * L + l]
-    kf(Zf)
-    for i in range(n):
-        for l in range(L):
-            K[(base + i) * L + l] = src[(n + i) * L + l]
-            K[(base + n + i) * L + l] = Zf[(fddq + i) * L + l]
-
-
-def _step_source(C, A, B, B_denominator) -> str:
-    """The lane step of the tableau (C, A, B / B_denominator), written out as in ._stages: the
-    stage state x + (a_sl dt) k_l summed over l in order, then x += (dt / B_denominator) Σ B_l k_l,
-    the operations of the generic loop's step."""
-    stages = len(C)
-    lines = ["def step(kf, Zf, ft, X, Xs, K, held, t, dt, dist_kind, dist_par, dist):",
-             "    L = LANES", "    m = X.shape[0] // L",
-             "    _slopes(kf, Zf, ft, X, K, 0, held, t, dist_kind, dist_par, dist)"]
-    for s in range(1, stages):
-        terms = "".join(f" + ({float(A[s, j])!r} * dt) * K[({j} * m + a) * L + l]" for j in range(s) if A[s, j] != 0.0)
-        lines += ["    for a in range(m):", "        for l in range(L):",
-                  f"            Xs[a * L + l] = X[a * L + l]{terms}",
-                  f"    _slopes(kf, Zf, ft, Xs, K, {s}, held, t + {float(C[s])!r} * dt, dist_kind, dist_par, dist)"]
-    weighted = " + ".join(f"{float(B[j])!r} * K[({j} * m + a) * L + l]" for j in range(stages))
-    lines += [f"    h = dt / {float(B_denominator)!r}", "    for a in range(m):", "        for l in range(L):",
-              f"            X[a * L + l] += h * ({weighted})"]
-    return "\n".join(lines) + "\n"
-
-
-def _compiled_step(source: str):
-    namespace = {"LANES": LANES, "_slopes": _slopes}
-    exec(compile(source, "<fxsmc.simulation._robot_lanes: rk4>", "exec"), namespace)
-    # compiled into, and cached with, the block that calls it (the package stamp covers this file)
-    return njit(_nrt=False, inline="always", error_model="numpy")(namespace["step"])
-
-
-_step_rk4 = _compiled_step(_step_source(RK4_C, RK4_A, RK4_B, RK4_B_DENOMINATOR))
+                Zf[(f + i) * L + l] = held[i * L + l]
+    return 0.0
 
 
 @_inline
-def _step_euler(kf, Zf, ft, X, Xs, K, held, t, dt, dist_kind, dist_par, dist):
-    """Semi-implicit Euler (._loop._semi_implicit_euler): q̇ first, then q with the new q̇."""
+def _robot_begin(ctx, inp, src, so, first):
+    """ABA over the 8 lanes at the stage state, which is ABA's own rows q, q̇ (the generated step
+    writes the next stage state there); at the first stage the state is copied in from ``src``."""
+    kf, Zf, ft = ctx[0], ctx[1], ctx[2]
     L = LANES
-    n = X.shape[0] // (2 * L)
-    _slopes(kf, Zf, ft, X, K, 0, held, t, dist_kind, dist_par, dist)
-    h = dt * (EULER_B[0] / EULER_B_DENOMINATOR)
-    for i in range(n):
-        for l in range(L):
-            X[(n + i) * L + l] += h * K[(n + i) * L + l]
-            X[i * L + l] += h * X[(n + i) * L + l]
+    if first:
+        q = ft[FT.q]
+        for a in range(2 * ctx[6].shape[1]):
+            for l in range(L):
+                Zf[(q + a) * L + l] = src[(so + a) * L + l]
+    kf(Zf)
+
+
+@_inline
+def _robot_slopes(ctx, inp, src, so, groups, i, l):
+    """(q̇_i, q̈_i) of lane l: the stage state's velocity and ABA's acceleration (a pivot that is not
+    positive has cleared the lane's ok row)."""
+    Zf, ft = ctx[1], ctx[2]
+    return Zf[(ft[FT.dq] + i) * LANES + l], Zf[(ft[FT.ddq] + i) * LANES + l]
+
+
+# the state is n groups of 2 rows (q_i, q̇_i); the steps are generated from the tableaus
+# (._lane_stages), in the fused form, over the kernels above
+_step_rk4 = lane_step("_step_rk4", RK4_C, RK4_A, RK4_B, RK4_B_DENOMINATOR, 2, _robot_inputs, _robot_begin,
+                      _robot_slopes)
+_step_euler = lane_euler("_step_euler", 2, _robot_inputs, _robot_begin, _robot_slopes)
 
 
 @_inline
@@ -196,7 +176,7 @@ def _finish(A, accs, codes, done, run_of, alive, l, code, k):
 @_cached
 @njit(_nrt=False, error_model="numpy", nogil=True)
 def _block(kf, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max,
-           cfg, x0, accs, codes, done, Zf, Zt, X, Xs, K, HELD, CMD, LAW, ref, dist, e, tau, cmd, acc, A, run_of, alive):
+           cfg, x0, accs, codes, done, Zf, Zt, X, K, HELD, CMD, LAW, ref, dist, e, tau, cmd, acc, A, run_of, alive):
     """Runs first .. first + LANES - 1 (the last lanes repeat the last run past the end); every
     buffer after ``done`` is this block's own (:func:`run_robot_lanes` allocates them)."""
     L = LANES
@@ -280,9 +260,9 @@ def _block(kf, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_pa
                     _finish(A, accs, codes, done, run_of, alive, l, STATUS_OK, k + 1)
             return
         if euler:
-            _step_euler(kf, Zf, ft, X, Xs, K, HELD, t, dt, dist_kind, dist_par, dist)
+            _step_euler((kf, Zf, ft, HELD, dist_kind, dist_par, dist), X, 0, Zf, ft[FT.q], K, 0, n, t, dt)
         else:
-            _step_rk4(kf, Zf, ft, X, Xs, K, HELD, t, dt, dist_kind, dist_par, dist)
+            _step_rk4((kf, Zf, ft, HELD, dist_kind, dist_par, dist), X, 0, Zf, ft[FT.q], K, 0, n, t, dt)
         for l in range(L):
             if alive[l]:
                 if Zf[fok * L + l] == 0.0:
@@ -314,6 +294,6 @@ def run_robot_lanes(kf, kt, ft, tt, pars, nom, lp, G, ref_kind, ref_par, dist_ki
     for b in prange(blocks):
         _block(kf, kt, ft, tt, b * L, runs, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max, cfg,
                x0, accs, codes, done, np.zeros(ft[FT.size] * L), np.zeros(tt[TT.size] * L), np.zeros(2 * n * L),
-               np.zeros(2 * n * L), np.zeros(RK4_STAGES * 2 * n * L), np.zeros(n * L), np.zeros(n * L),
+               np.zeros(RK4_STAGES * 2 * n * L), np.zeros(n * L), np.zeros(n * L),
                np.zeros(LAW_BLOCKS * n * L), np.zeros((3, n)), np.zeros((3, n)), np.zeros(n), np.zeros(n), np.zeros(n),
                np.zeros(4 * L), np.zeros((L, width)), np.zeros(L, dtype=np.int64), np.ones(L, dtype=np.bool_))
