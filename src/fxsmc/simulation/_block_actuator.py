@@ -9,6 +9,8 @@ from .._jit import inline_kernel
 from .._kinds import STATUS_OK
 from ._block_noise import noise_draw
 from ._noise import CHANNEL_TAU
+from ._lane_math import lane_kernel
+from ._lane_tables import AT, LANES
 from ._system import HELD
 
 HD = HELD.index
@@ -65,3 +67,31 @@ def actuate_call_c(c) -> list[str]:
     if noise:
         lines.append(f"    tau_in[i] += {c.t.lit(noise)} * noise(j, {CHANNEL_TAU}, i);")
     return lines + ["}"]
+
+
+# the block's lane forms (.blocks.LaneForm): the ideal actuator only (no delay line, no noise
+# stream in the lanes)
+
+@lane_kernel
+def actuate_lanes_arm(ctx, k, j, t):
+    """The block on the two-link lanes, ideal: the plant receives the held command (rows tau_in)."""
+    Z = ctx.Z
+    L = LANES
+    for i in range(2):
+        for l in range(L):
+            Z[(AT.tau_in + i) * L + l] = Z[(AT.tau + i) * L + l]
+    return STATUS_OK
+
+
+@lane_kernel
+def actuate_lanes_robot(ctx, k, j, t):
+    """The block on the robot lanes, ideal: the plant receives the held command (TAU_IN)."""
+    HELD, TAU_IN = ctx.HELD, ctx.TAU_IN
+    for a in range(HELD.shape[0]):
+        TAU_IN[a] = HELD[a]
+    return STATUS_OK
+
+
+def actuate_lanes_refuses(controller, prep) -> str:
+    """Why the lane forms cannot run the scenario's actuator ("" if they can)."""
+    return "" if prep.actuator.is_ideal else "an actuator block (delay, bandwidth, torque noise) is on"

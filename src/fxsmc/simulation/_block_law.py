@@ -8,6 +8,8 @@ from .._jit import inline_kernel, kernel
 from .._kinds import STATUS_LAW_FAILED, STATUS_OK
 from ..plants._dispatch import plant_terms
 from ..plugins import IN, SPLIT_A, SPLIT_B, SPLIT_YA, SPLIT_YB
+from ._lane_law import arm_law as law_lanes_arm
+from ._lane_law import robot_law as law_lanes_robot
 
 
 @kernel
@@ -56,3 +58,15 @@ def law_call_c(c) -> list[str]:
             '    failure = "the law rejected its input";',
             "    break;",
             "}"]
+
+
+# the block's lane forms (.blocks.LaneForm): FCFSMC and Fixed TSMC (controllers.fcfsmc), from
+# their per-joint kernels (._lane_law)
+
+def law_lanes_refuses(controller, prep) -> str:
+    """Why the lane forms cannot run the scenario's law ("" if they can)."""
+    from ..controllers.fcfsmc import FixedTimeSMC, fixed_time_smc_law
+
+    ok = (isinstance(controller, FixedTimeSMC) and type(controller).kernel is fixed_time_smc_law
+          and controller.state_size == 0)
+    return "" if ok else "the law is not FCFSMC or Fixed TSMC"

@@ -10,6 +10,7 @@ from .._jit import inline_kernel
 from .._kinds import STATUS_OK, STATUS_REFERENCE_NONFINITE
 from ..plugins import IN
 from ..signals import QuinticSignal, SeriesSignal, ZeroSignal, signal_eval
+from ._lane_math import lane_kernel
 
 
 @inline_kernel
@@ -89,3 +90,15 @@ def reference_c(c) -> str:
 
 def reference_call_c(c) -> list[str]:
     return ["reference(t, qd, dqd, ddqd);"]
+
+
+@lane_kernel
+def reference_lanes(ctx, k, j, t):
+    """The block's lane form (either lane engine): the reference at t into ctx.ref (rows q_d, q̇_d,
+    q̈_d), once for the 8 lanes, checked finite (a status that stops every lane)."""
+    ref = ctx.ref
+    signal_eval(ctx.ref_kind, ctx.ref_par, t, ref[0], ref[1], ref[2])
+    for i in range(ref.shape[1]):
+        if not (math.isfinite(ref[0, i]) and math.isfinite(ref[1, i]) and math.isfinite(ref[2, i])):
+            return STATUS_REFERENCE_NONFINITE
+    return STATUS_OK

@@ -15,6 +15,9 @@ from .._kinds import STATUS_OK, VELOCITY_TRUE
 from ..plugins import IN
 from ._block_noise import noise_draw
 from ._noise import CHANNEL_DQ, CHANNEL_Q
+from ..plants.straight_lanes import TT
+from ._lane_math import lane_kernel
+from ._lane_tables import LANES
 from ._system import HELD
 
 HD = HELD.index
@@ -104,3 +107,34 @@ def measure_c(c) -> str:
 
 def measure_call_c(c) -> list[str]:
     return ["measure(k, j, q, dq, qm, dqm, q_prev, dq_filt);"]
+
+
+# the block's lane forms (.blocks.LaneForm): the exact sensor only (the lanes have no noise
+# streams, no quantiser and no difference quotient)
+
+@lane_kernel
+def measure_lanes_arm(ctx, k, j, t):
+    """The block on the two-link lanes: the law reads the state rows themselves (exact sensor)."""
+    return STATUS_OK
+
+
+@lane_kernel
+def measure_lanes_robot(ctx, k, j, t):
+    """The block on the robot lanes: the state into the rows q, q̇ of the model terms' table (the
+    law's input), exactly."""
+    X, Zt = ctx.X, ctx.Zt
+    L = LANES
+    n = X.shape[0] // (2 * L)
+    tq, tdq = ctx.tt[TT.q], ctx.tt[TT.dq]
+    for i in range(n):
+        for l in range(L):
+            Zt[(tq + i) * L + l] = X[i * L + l]
+            Zt[(tdq + i) * L + l] = X[(n + i) * L + l]
+    return STATUS_OK
+
+
+def measure_lanes_refuses(controller, prep) -> str:
+    """Why the lane forms cannot run the scenario's sensor ("" if they can)."""
+    cfg = prep.cfg
+    exact = cfg.quantum == 0.0 and cfg.velocity == VELOCITY_TRUE and cfg.noise_q == 0.0 and cfg.noise_dq == 0.0
+    return "" if exact else "the sensor is not exact"

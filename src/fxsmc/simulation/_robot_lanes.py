@@ -5,19 +5,19 @@ exact sensor, ideal actuator, no per-run disturbance scale and no kept trajector
 The plant's ABA and the nominal model's M0, C0 q̇, G0 (eq. 11) are the robot's straight-line
 graphs printed over the lanes (:mod:`fxsmc.plants.straight_lanes`), reached through function
 pointers of one signature, so this engine compiles once for every robot (and any n) and a new
-robot compiles only its two lane kernels. The law is the generic law's per-joint pieces
-(:func:`~fxsmc.controllers.fcfsmc.surface_terms`, :func:`~fxsmc.controllers.fcfsmc.robust_gain`,
-:func:`~fxsmc.controllers.fcfsmc.boundary_layer_torque`) in a loop over the lanes; at p = 0.5,
-q = 1.5 they are given the exponents as literals, so the exponent tests fold away at compile
-time and no pow remains (one body of the formulas, two compiled forms). The metrics are
-:func:`fxsmc.metrics.metrics_update` and :func:`~fxsmc.metrics.control_update` per lane.
+robot compiles only its two lane kernels. The engine is built from the loop's declaration: its
+control instant is generated from :data:`.blocks.CONTROL_INSTANT` (each block's lane form; the
+law's is the generic law's per-joint pieces in loops over the lanes, :mod:`._lane_law`), its
+integrator step from the tableau (:mod:`._lane_stages`, ABA as its plant, the stage state in ABA's
+own rows). The metrics are :func:`fxsmc.metrics.metrics_update` and
+:func:`~fxsmc.metrics.control_update` per lane.
 
 What differs from the generic loop (:mod:`._loop`), and nothing else:
 
 * q̈ comes from ABA (the straight-line ``forward_graph``) where the generic loop solves
   M q̈ = f - C q̇ - G by Cholesky: the same dynamics by another algorithm, equal to rounding
   (about 1e-13 relative, tests/test_lanes_robot.py);
-* sin and cos are :func:`._lanes.sincos` (within an ulp of libm);
+* sin and cos are :func:`._lane_math.sincos` (within an ulp of libm);
 * the reference and the disturbance are evaluated once per step for the 8 lanes.
 
 A table of lane rows holds quantity k of lane l at ``T[k * LANES + l]``.
@@ -31,21 +31,16 @@ import numpy as np
 from numba import njit, prange
 
 from .._jit import _cached
-from .._kinds import (INTEGRATOR_EULER, SIGNAL_ZERO, STATUS_OK,
-                      STATUS_REFERENCE_NONFINITE, STATUS_SINGULAR, STATUS_TORQUE_NONFINITE)
-from ..controllers.fcfsmc import boundary_layer_torque, robust_gain, surface_terms
-from ..functions import _sig
+from .._kinds import INTEGRATOR_EULER, SIGNAL_ZERO, STATUS_OK, STATUS_SINGULAR
 from ..metrics import control_update, metrics_update
 from ..plants.straight_lanes import FT, TT
 from ..signals import signal_eval
-from ._lanes import LANES, LW, lane_state_status
+from ._lane_law import LAW_BLOCKS
 from ._lane_stages import lane_euler, lane_step
+from ._lane_tables import LANES, RobotLanes
+from ._lanes import lane_state_status
+from .blocks import lane_instant
 from .tableaus import RK4_A, RK4_B, RK4_B_DENOMINATOR, RK4_C, RK4_STAGES
-
-#: rows of the law's lane table, per joint: s, (K1 F^p + K2 H^q) ė, τ0, τ1
-LAW_S, LAW_V, LAW_T0, LAW_T1 = 0, 1, 2, 3
-LAW_BLOCKS = 4
-
 
 def _inline(fn):
     # division by zero gives inf/nan instead of raising: a raise is a branch in every lane loop
@@ -100,66 +95,9 @@ def _robot_slopes(ctx, inp, src, so, groups, i, l):
 _step_rk4 = lane_step("_step_rk4", RK4_C, RK4_A, RK4_B, RK4_B_DENOMINATOR, 2, _robot_inputs, _robot_begin,
                       _robot_slopes)
 _step_euler = lane_euler("_step_euler", 2, _robot_inputs, _robot_begin, _robot_slopes)
-
-
-@_inline
-def _law(half, fcfsm, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc):
-    """τ of eqs. (30)-(35), (67) (or 70) of every lane into CMD, in the order of
-    controllers.fcfsmc.fixed_time_smc_law. ``half``: p = 0.5, q = 1.5 as literals (see the module
-    docstring); ``fcfsm``: the surface (25), else (27); ``acc`` scratch of 4 LANES."""
-    L = LANES
-    n = G.shape[1]
-    p = 0.5 if half else lp[LW.p]
-    qq = 1.5 if half else lp[LW.q]
-    delta, r, l1, l2, l3 = lp[LW.delta], lp[LW.r], lp[LW.l1], lp[LW.l2], lp[LW.l3]
-    tM, tcq, tg = tt[TT.M], tt[TT.cq], tt[TT.g]
-    S, V, T0, T1 = LAW_S * n, LAW_V * n, LAW_T0 * n, LAW_T1 * n
-    for i in range(n):
-        qd, dqd = ref[0, i], ref[1, i]
-        k0, k1, k2 = G[0, i], G[1, i], G[2, i]
-        for l in range(L):
-            s, v = surface_terms(X[i * L + l] - qd, X[(n + i) * L + l] - dqd, fcfsm, p, qq, delta, l1, l2, l3, k1, k2)
-            LAW[(S + i) * L + l] = s
-            LAW[(V + i) * L + l] = v
-            LAW[(T0 + i) * L + l] = Zt[(tcq + i) * L + l] + Zt[(tg + i) * L + l]
-        for l in range(L):  # its own loop: sig^r is a pow call (r = 1.2 of Table 1), which LLVM does not vectorise
-            LAW[(T1 + i) * L + l] = -k0 * _sig(LAW[(S + i) * L + l], r)
-    # eqs. (31), (32): τ0 += M0 q̈_d, τ1 -= M0 v (controllers._common.matvec_add, M0 of apply_m0_reading);
-    # the lanes innermost (a vector of 8), each lane's sum over j in the generic order
-    for i in range(n):
-        for l in range(L):
-            acc[l] = 0.0
-            acc[L + l] = 0.0
-        for j in range(n):
-            ddqd = ref[2, j]
-            for l in range(L):
-                mij = (m0s if i == j else 0.0) if m0s > 0.0 else Zt[(tM + i * n + j) * L + l]
-                acc[l] += mij * ddqd
-                acc[L + l] += mij * LAW[(V + j) * L + l]
-        for l in range(L):
-            LAW[(T0 + i) * L + l] += 1.0 * acc[l]
-            LAW[(T1 + i) * L + l] += -1.0 * acc[L + l]
-    # ||q||, ||q̇||, ||τ0 + τ1||, ||s|| (controllers._common.norm, norm_sum), summed over i in order
-    for l in range(4 * L):
-        acc[l] = 0.0
-    for i in range(n):
-        for l in range(L):
-            qi, dqi = X[i * L + l], X[(n + i) * L + l]
-            x = LAW[(T0 + i) * L + l] + LAW[(T1 + i) * L + l]
-            si = LAW[(S + i) * L + l]
-            acc[l] += qi * qi
-            acc[L + l] += dqi * dqi
-            acc[2 * L + l] += x * x
-            acc[3 * L + l] += si * si
-    gamma, s0, kk, b0, b1, b2 = lp[LW.gamma], lp[LW.s0], lp[LW.k], lp[LW.b0], lp[LW.b1], lp[LW.b2]
-    for l in range(L):
-        u = robust_gain(kk, b0, b1, b2, gamma, math.sqrt(acc[l]), math.sqrt(acc[L + l]), math.sqrt(acc[2 * L + l]))
-        acc[l] = u
-        acc[L + l] = math.sqrt(acc[3 * L + l]) + s0  # the denominator of eq. (67)
-    for i in range(n):
-        for l in range(L):
-            t2 = boundary_layer_torque(LAW[(S + i) * L + l], acc[L + l], acc[l])
-            CMD[i * L + l] = LAW[(T0 + i) * L + l] + LAW[(T1 + i) * L + l] + t2
+#: the control instant over the lanes, generated from the declaration (.blocks.CONTROL_INSTANT,
+#: each block's lane form)
+_instant = lane_instant("robot")
 
 
 @_cached
@@ -176,7 +114,8 @@ def _finish(A, accs, codes, done, run_of, alive, l, code, k):
 @_cached
 @njit(_nrt=False, error_model="numpy", nogil=True)
 def _block(kf, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max,
-           cfg, x0, accs, codes, done, Zf, Zt, X, K, HELD, CMD, LAW, ref, dist, e, tau, cmd, acc, A, run_of, alive):
+           cfg, x0, accs, codes, done, Zf, Zt, X, K, HELD, TAU_IN, CMD, LAW, ref, dist, e, tau, cmd, acc, A, run_of,
+           alive, stop):
     """Runs first .. first + LANES - 1 (the last lanes repeat the last run past the end); every
     buffer after ``done`` is this block's own (:func:`run_robot_lanes` allocates them)."""
     L = LANES
@@ -185,7 +124,7 @@ def _block(kf, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_pa
     n_samples = int(math.floor((cfg.t_final - cfg.t0) / cfg.dt + 1e-9)) + 1
     n_steps = n_samples - 1
     euler = cfg.integrator == INTEGRATOR_EULER
-    tq, tdq, fok = tt[TT.q], tt[TT.dq], ft[FT.ok]
+    fok = ft[FT.ok]
     for l in range(L):
         r = min(first + l, runs_total - 1)
         run_of[l] = r
@@ -199,48 +138,25 @@ def _block(kf, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_pa
         Zf[fok * L + l] = 1.0
         for j in range(accs.shape[1]):
             A[l, j] = accs[r, j]
-    fcfsm = lp[LW.fcfsm] > 0.0
-    half = lp[LW.half] > 0.0
-    m0s = lp[LW.M0_scalar]
+    ctx = RobotLanes(X, Zt, tt, kt, ref, ref_kind, ref_par, lp, G, lp.M0_scalar, lp.half > 0.0, lp.fcfsm > 0.0, LAW, acc,
+                     CMD, HELD, TAU_IN, tau_max, stop)
     to_control = 0
+    instant = 0
     for k in range(n_samples):
         t = t0 + k * dt
         if to_control == 0:
             to_control = ctrl_every
-            signal_eval(ref_kind, ref_par, t, ref[0], ref[1], ref[2])
-            for i in range(n):
-                if not (math.isfinite(ref[0, i]) and math.isfinite(ref[1, i]) and math.isfinite(ref[2, i])):
-                    for l in range(L):
-                        if alive[l]:
-                            _finish(A, accs, codes, done, run_of, alive, l, STATUS_REFERENCE_NONFINITE, k)
-                    return
-            for i in range(n):
+            status = _instant(ctx, k, instant, t)
+            instant += 1
+            if status != STATUS_OK:
                 for l in range(L):
-                    Zt[(tq + i) * L + l] = X[i * L + l]
-                    Zt[(tdq + i) * L + l] = X[(n + i) * L + l]
-            kt(Zt)
-            # the exponent case and the surface as compile-time choices: four loops, no test per lane
-            if half:
-                if fcfsm:
-                    _law(True, True, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
-                else:
-                    _law(True, False, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
-            elif fcfsm:
-                _law(False, True, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
-            else:
-                _law(False, False, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
-            for l in range(L):
-                if not alive[l]:
-                    continue
-                finite = True
-                for i in range(n):
-                    finite = finite and math.isfinite(CMD[i * L + l])
-                if not finite:
-                    _finish(A, accs, codes, done, run_of, alive, l, STATUS_TORQUE_NONFINITE, k)
-            for i in range(n):
-                tm = tau_max[i]
-                for l in range(L):
-                    HELD[i * L + l] = min(max(CMD[i * L + l], -tm), tm)
+                    if alive[l]:
+                        _finish(A, accs, codes, done, run_of, alive, l, status, k)
+                return
+            for l in range(L):  # a lane a block stopped ends before the metrics see the instant
+                if alive[l] and stop[l] != 0.0:
+                    _finish(A, accs, codes, done, run_of, alive, l, int(stop[l]), k)
+                stop[l] = 0.0
             for l in range(L):
                 for i in range(n):
                     e[i] = X[i * L + l] - ref[0, i]
@@ -260,9 +176,9 @@ def _block(kf, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_pa
                     _finish(A, accs, codes, done, run_of, alive, l, STATUS_OK, k + 1)
             return
         if euler:
-            _step_euler((kf, Zf, ft, HELD, dist_kind, dist_par, dist), X, 0, Zf, ft[FT.q], K, 0, n, t, dt)
+            _step_euler((kf, Zf, ft, TAU_IN, dist_kind, dist_par, dist), X, 0, Zf, ft[FT.q], K, 0, n, t, dt)
         else:
-            _step_rk4((kf, Zf, ft, HELD, dist_kind, dist_par, dist), X, 0, Zf, ft[FT.q], K, 0, n, t, dt)
+            _step_rk4((kf, Zf, ft, TAU_IN, dist_kind, dist_par, dist), X, 0, Zf, ft[FT.q], K, 0, n, t, dt)
         for l in range(L):
             if alive[l]:
                 if Zf[fok * L + l] == 0.0:
@@ -285,7 +201,7 @@ def run_robot_lanes(kf, kt, ft, tt, pars, nom, lp, G, ref_kind, ref_par, dist_ki
                     codes, done):
     """Every run of a batch, LANES at a time, blocks in parallel: ``kf``, ``kt`` the robot's lane
     kernels (straight_lanes.LaneKernels), ``ft``, ``tt`` their tables' rows, ``pars`` (runs, p)
-    the true plants, ``nom`` the nominal model, ``lp`` the law's scalars (._lanes.law_vector),
+    the true plants, ``nom`` the nominal model, ``lp`` the law's scalars (._lane_tables.law_scalars),
     ``G`` (3, n) K0, K1, K2."""
     L = LANES
     runs, n = x0.shape[0], x0.shape[2]
@@ -294,6 +210,7 @@ def run_robot_lanes(kf, kt, ft, tt, pars, nom, lp, G, ref_kind, ref_par, dist_ki
     for b in prange(blocks):
         _block(kf, kt, ft, tt, b * L, runs, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max, cfg,
                x0, accs, codes, done, np.zeros(ft[FT.size] * L), np.zeros(tt[TT.size] * L), np.zeros(2 * n * L),
-               np.zeros(RK4_STAGES * 2 * n * L), np.zeros(n * L), np.zeros(n * L),
+               np.zeros(RK4_STAGES * 2 * n * L), np.zeros(n * L), np.zeros(n * L), np.zeros(n * L),
                np.zeros(LAW_BLOCKS * n * L), np.zeros((3, n)), np.zeros((3, n)), np.zeros(n), np.zeros(n), np.zeros(n),
-               np.zeros(4 * L), np.zeros((L, width)), np.zeros(L, dtype=np.int64), np.ones(L, dtype=np.bool_))
+               np.zeros(4 * L), np.zeros((L, width)), np.zeros(L, dtype=np.int64), np.ones(L, dtype=np.bool_),
+               np.zeros(L))

@@ -21,7 +21,7 @@ from numba import prange
 from numba.core.errors import NumbaExperimentalFeatureWarning
 
 from .._jit import jit
-from .._kinds import INTEGRATOR_DOPRI5, INTEGRATOR_EULER, INTEGRATOR_RK4, STATUS_OK, VELOCITY_TRUE
+from .._kinds import INTEGRATOR_DOPRI5, INTEGRATOR_EULER, INTEGRATOR_RK4, STATUS_OK
 from .._validation import ParameterError
 from ..controllers import Controller
 from ..controllers.base import with_state
@@ -165,22 +165,20 @@ def _lane_engine(plant, controller, plant_pars) -> tuple[str, str]:
 
 
 def _lanes_do_not_apply(plant, controller, prep, disturbance_scale, keep, plant_pars=None) -> str:
-    """Why the lane paths (:mod:`._lanes`, :mod:`._robot_lanes`) cannot run this batch ("" if one can)."""
-    from ..controllers.fcfsmc import FixedTimeSMC, fixed_time_smc_law
+    """Why the lane paths (:mod:`._lanes`, :mod:`._robot_lanes`) cannot run this batch ("" if one can):
+    the plant, then the blocks of the control instant (.blocks: a block with no lane form, or
+    settings its lane form refuses: the sensor, the law, the actuator), then the batch's own."""
+    from .blocks import LANE_ENGINES, lanes_refusal
 
     cfg = prep.cfg
     if plant_pars is None:
         plant_pars = plant.params()[None, :]
     engine, why_plant = _lane_engine(plant, controller, plant_pars)
-    law = (isinstance(controller, FixedTimeSMC) and type(controller).kernel is fixed_time_smc_law
-           and controller.state_size == 0)
+    blocks = lanes_refusal(engine or LANE_ENGINES[0], controller, prep)
     checks = (
         (engine, why_plant),
-        (law, "the law is not FCFSMC or Fixed TSMC"),
+        (not blocks, blocks),
         (cfg.integrator in (INTEGRATOR_RK4, INTEGRATOR_EULER), "the integrator is not fixed-step"),
-        (cfg.quantum == 0.0 and cfg.velocity == VELOCITY_TRUE and cfg.noise_q == 0.0 and cfg.noise_dq == 0.0,
-         "the sensor is not exact"),
-        (prep.actuator.is_ideal, "an actuator block (delay, bandwidth, torque noise) is on"),
         (disturbance_scale is None, "a per-run disturbance_scale is given"),
         (not keep, "trajectories are kept"),
     )
@@ -309,11 +307,12 @@ def simulate_batch(
         gains = controller.gain_values()
         G = np.ascontiguousarray(np.stack([np.broadcast_to(np.asarray(gains[k], dtype=float), (n,)) for k in
                                            ("K0", "K1", "K2")]))
-        lp = _lanes.law_vector(controller)
+        lp = _lanes.law_scalars(controller)
     if lanes and engine == "two-link":
         names = plant.layout.names
-        arm = np.ascontiguousarray(plant_pars[:, [names.index(k) for k in _lanes.ARM]])
-        nom = np.array([float(getattr(controller.model, k)) for k in _lanes.ARM])
+        arm = np.ascontiguousarray(plant_pars[:, [names.index(k) for k in _lanes.ARM.names]])
+        nom = _lanes.arm_model(controller.model)
+        G = _lanes.arm_gains(G)
     elif lanes:
         from . import _robot_lanes
 

@@ -32,12 +32,32 @@ test behind.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from .._jit import generated_kernel
 from .._kinds import STATUS_OK
 from . import _block_actuator, _block_law, _block_reference, _block_saturate, _block_sensor, _block_stage
+
+
+#: the batch engine's lane engines (:mod:`._lanes`: the two-link arm; :mod:`._robot_lanes`: a
+#: robot with straight-line lane kernels)
+LANE_ENGINES = ("two-link", "robot")
+
+
+@dataclass(frozen=True)
+class LaneForm:
+    """A block over 8 lanes (runs side by side), for the lane engines.
+
+    ``kernels``: per lane engine (:data:`LANE_ENGINES`), ``(ctx, k, j, t) -> status``, inlined into
+    the engine's lane loop: ``ctx`` is the engine's context (:class:`._lane_tables.ArmLanes`,
+    :class:`._lane_tables.RobotLanes`: its lane tables, rows at declared offsets); a status other
+    than ``STATUS_OK`` stops every lane, a lane's own stop is its code in the ``stop`` row.
+    ``refuses``: ``(controller, prep) -> str``, why the form cannot run a scenario's settings ("":
+    it can; None: it runs every setting)."""
+
+    kernels: Mapping[str, Callable]
+    refuses: Callable | None = None
 
 
 @dataclass(frozen=True)
@@ -48,6 +68,8 @@ class Block:
     ``continuous``: the block in continuous time (the adaptive loop), or None to leave it out there.
     ``c_definitions``: ``(context) -> str``, the block's C at file scope (None: none).
     ``c_call``: ``(context) -> list of C statements`` inside the C control instant (None: none).
+    ``lanes``: the block over 8 lanes (:class:`LaneForm`), or None: a batch with this block in its
+    instant runs on the generic engine.
     """
 
     name: str
@@ -55,6 +77,7 @@ class Block:
     continuous: Callable | None = None
     c_definitions: Callable | None = None
     c_call: Callable | None = None
+    lanes: LaneForm | None = None
 
 
 #: the blocks of a control instant, by name
@@ -70,13 +93,21 @@ def register(block: Block, registry: dict[str, Block] = BLOCKS) -> Block:
 
 
 register(Block("measure", _block_sensor.measure, _block_sensor.measure_continuous, _block_sensor.measure_c,
-               _block_sensor.measure_call_c))
+               _block_sensor.measure_call_c,
+               LaneForm({"two-link": _block_sensor.measure_lanes_arm, "robot": _block_sensor.measure_lanes_robot},
+                        _block_sensor.measure_lanes_refuses)))
 register(Block("reference", _block_reference.reference, _block_reference.reference, _block_reference.reference_c,
-               _block_reference.reference_call_c))
-register(Block("law", _block_law.law, _block_law.law, None, _block_law.law_call_c))
-register(Block("saturate", _block_saturate.saturate, _block_saturate.saturate, None, _block_saturate.saturate_call_c))
+               _block_reference.reference_call_c,
+               LaneForm({"two-link": _block_reference.reference_lanes, "robot": _block_reference.reference_lanes})))
+register(Block("law", _block_law.law, _block_law.law, None, _block_law.law_call_c,
+               LaneForm({"two-link": _block_law.law_lanes_arm, "robot": _block_law.law_lanes_robot},
+                        _block_law.law_lanes_refuses)))
+register(Block("saturate", _block_saturate.saturate, _block_saturate.saturate, None, _block_saturate.saturate_call_c,
+               LaneForm({"two-link": _block_saturate.saturate_lanes_arm, "robot": _block_saturate.saturate_lanes_robot})))
 register(Block("actuate", _block_actuator.actuate, _block_actuator.actuate_continuous, None,
-               _block_actuator.actuate_call_c))
+               _block_actuator.actuate_call_c,
+               LaneForm({"two-link": _block_actuator.actuate_lanes_arm, "robot": _block_actuator.actuate_lanes_robot},
+                        _block_actuator.actuate_lanes_refuses)))
 
 #: the blocks of one control instant, in the order they run
 CONTROL_INSTANT = ("measure", "reference", "law", "saturate", "actuate")
@@ -120,6 +151,52 @@ def control_instant(order=CONTROL_INSTANT, registry: dict[str, Block] | None = N
                       for b in order if not (continuous and registry[b].continuous is None)})
     return generated_kernel(source, name, namespace, "fxsmc.simulation.blocks", f"The control instant of blocks {order}",
                             inline)
+
+
+def lane_instant_source(engine: str, order=CONTROL_INSTANT, name: str = "lane_instant") -> str:
+    """Python source of the control instant of ``order``'s blocks over 8 lanes of ``engine``."""
+    lines = [f"def {name}(ctx, k, j, t):"]
+    for block in order:
+        lines += [f"    status = block_{block}(ctx, k, j, t)",
+                  "    if status != STATUS_OK:",
+                  "        return status"]
+    lines.append("    return STATUS_OK")
+    return "\n".join(lines) + "\n"
+
+
+def lanes_missing(engine: str, order=CONTROL_INSTANT, registry: dict[str, Block] | None = None) -> str:
+    """Why ``engine`` cannot run ``order``'s blocks at all ("" if every block has its lane form)."""
+    registry = BLOCKS if registry is None else registry
+    missing = [b for b in order if registry[b].lanes is None or engine not in registry[b].lanes.kernels]
+    return f"the block(s) {', '.join(missing)} have no lane form for the {engine} lanes" if missing else ""
+
+
+def lanes_refusal(engine: str, controller, prep, order=CONTROL_INSTANT, registry: dict[str, Block] | None = None) -> str:
+    """Why the lanes of ``engine`` cannot run this scenario's blocks ("" if they can): a block with
+    no lane form, or the settings a lane form refuses, in block order."""
+    registry = BLOCKS if registry is None else registry
+    missing = lanes_missing(engine, order, registry)
+    if missing:
+        return missing
+    why = [registry[b].lanes.refuses(controller, prep) for b in order if registry[b].lanes.refuses is not None]
+    return "; ".join(w for w in why if w)
+
+
+def lane_instant(engine: str, order=CONTROL_INSTANT, registry: dict[str, Block] | None = None):
+    """The compiled control instant of ``order`` over 8 lanes of ``engine`` (each block's lane
+    form), inlined into the engine's loop as :func:`control_instant` is into the generic one."""
+    registry = BLOCKS if registry is None else registry
+    unknown = [b for b in order if b not in registry]
+    if unknown:
+        raise ValueError(f"unknown block(s) {unknown}; registered: {sorted(registry)}")
+    missing = lanes_missing(engine, order, registry)
+    if missing:
+        raise ValueError(missing)
+    name = "lane_instant"
+    namespace = {"STATUS_OK": STATUS_OK}
+    namespace.update({f"block_{b}": registry[b].lanes.kernels[engine] for b in order})
+    return generated_kernel(lane_instant_source(engine, order, name), name, namespace, "fxsmc.simulation.blocks",
+                            f"The control instant of blocks {order} over the {engine} lanes", True)
 
 
 @dataclass(frozen=True)

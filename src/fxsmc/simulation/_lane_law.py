@@ -1,0 +1,199 @@
+"""The law block's lane forms (:class:`.blocks.LaneForm`): τ of eqs. (30)-(35), (67) (or 70) on
+8 lanes, for the two-link engine (:mod:`._lanes`) and the robot engine (:mod:`._robot_lanes`),
+from the law's own per-joint kernels (controllers.fcfsmc: surface_terms, robust_gain,
+boundary_layer_torque), the bodies the generic loop inlines. At p = 0.5, q = 1.5 (Table 1) they get
+the exponents as literals, so the exponent tests of ``functions._pow`` fold away at compile time
+and the square-root paths remain (no exponent tested per lane, no second body of the formulas).
+The sums the law forms over the joints (M0 q̈_d, M0 v, the norms; controllers._common.matvec_add,
+norm, norm_sum) are written out over the lanes, each lane's sum over j in the generic order."""
+
+from __future__ import annotations
+
+import math
+
+from .._kinds import STATUS_OK
+from ..controllers.fcfsmc import boundary_layer_torque, robust_gain, surface_terms
+from ..functions import _sig
+from ..plants.straight_lanes import TT
+from ..plants.two_link_kernel import two_link_scalars
+from ._lane_math import lane_kernel, sincos
+from ._lane_tables import AT, LANES
+
+
+@lane_kernel
+def _law(half, fcfsm, nom, lp, G, q1, q2, w1, w2, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2):
+    """τ of eqs. (30)-(35), (67) (or 70) for one lane, in the order of controllers.fcfsmc, from its
+    per-joint kernels. ``half``: p = 0.5, q = 1.5 given as literals, so that the exponent tests of
+    functions._pow fold away at compile time (the square-root paths remain); ``fcfsm``: the surface
+    (25), else (27); ``nom``, ``lp``, ``G``: tuples of the nominal arm, the law's scalars
+    (:class:`._lane_tables.LaneLaw`) and the gains (:class:`._lane_tables.ArmGains`)."""
+    p = 0.5 if half else lp.p
+    qq = 1.5 if half else lp.q
+    delta, sl1, sl2, sl3 = lp.delta, lp.l1, lp.l2, lp.l3
+    s1, v1 = surface_terms(q1 - qd1, w1 - dqd1, fcfsm, p, qq, delta, sl1, sl2, sl3, G.K1_1, G.K2_1)  # (25)/(27)
+    s2, v2 = surface_terms(q2 - qd2, w2 - dqd2, fcfsm, p, qq, delta, sl1, sl2, sl3, G.K1_2, G.K2_2)
+    return _torque(nom, lp, G, q1, q2, w1, w2, ddqd1, ddqd2, s1, v1, s2, v2)
+
+
+@lane_kernel
+def _torque(nom, lp, G, q1, q2, w1, w2, ddqd1, ddqd2, s1, v1, s2_, v2):
+    """τ0, τ1, τ2 of eqs. (31)-(35), (67) from s and (K1 F^p + K2 H^q) ė, with the nominal
+    model's M0, C0 q̇, G0 (eq. 11; plants.two_link_kernel.two_link_scalars)."""
+    s2, c2 = sincos(q2)
+    M00, M01, M11, cq1, cq2, g01, g02 = two_link_scalars(nom.l1, nom.l2, nom.m1, nom.m2, nom.I1, nom.I2, nom.g,
+                                                         sincos(q1)[1], s2, c2, sincos(q1 + q2)[1], w1, w2)
+    M10 = M01
+    r = lp.r
+    gamma, s0, m0s = lp.gamma, lp.s0, lp.M0_scalar
+    kk, b0, b1, b2 = lp.k, lp.b0, lp.b1, lp.b2
+    if m0s > 0.0:  # eq. (41)
+        M00, M01, M10, M11 = m0s, 0.0, 0.0, m0s
+    t01 = cq1 + g01
+    t02 = cq2 + g02
+    t11 = -G.K0_1 * _sig(s1, r)
+    t12 = -G.K0_2 * _sig(s2_, r)
+    acc = 0.0  # controllers._common.matvec_add, n = 2
+    acc += M00 * ddqd1
+    acc += M01 * ddqd2
+    t01 += 1.0 * acc
+    acc = 0.0
+    acc += M10 * ddqd1
+    acc += M11 * ddqd2
+    t02 += 1.0 * acc
+    acc = 0.0
+    acc += M00 * v1
+    acc += M01 * v2
+    t11 += -1.0 * acc
+    acc = 0.0
+    acc += M10 * v1
+    acc += M11 * v2
+    t12 += -1.0 * acc
+    nq = 0.0  # controllers._common.norm, norm_sum
+    nq += q1 * q1
+    nq += q2 * q2
+    ndq = 0.0
+    ndq += w1 * w1
+    ndq += w2 * w2
+    ns = 0.0
+    x = t01 + t11
+    ns += x * x
+    x = t02 + t12
+    ns += x * x
+    u = robust_gain(kk, b0, b1, b2, gamma, math.sqrt(nq), math.sqrt(ndq), math.sqrt(ns))  # eq. (34)
+    nsig = 0.0
+    nsig += s1 * s1
+    nsig += s2_ * s2_
+    denom = math.sqrt(nsig) + s0  # eq. (67)
+    return (t01 + t11 + boundary_layer_torque(s1, denom, u), t02 + t12 + boundary_layer_torque(s2_, denom, u))
+
+
+@lane_kernel
+def _law_lanes(half, fcfsm, Z, nom, lp, G, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2):
+    """:func:`_law` on every lane into the command rows."""
+    L = LANES
+    for l in range(L):
+        c1, c2 = _law(half, fcfsm, nom, lp, G, Z[(AT.x + 0) * L + l], Z[(AT.x + 1) * L + l], Z[(AT.x + 2) * L + l],
+                      Z[(AT.x + 3) * L + l], qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
+        Z[(AT.cmd + 0) * L + l] = c1
+        Z[(AT.cmd + 1) * L + l] = c2
+
+
+#: rows of the law's lane table, per joint: s, (K1 F^p + K2 H^q) ė, τ0, τ1
+LAW_S, LAW_V, LAW_T0, LAW_T1 = 0, 1, 2, 3
+LAW_BLOCKS = 4
+
+
+@lane_kernel
+def _robot_law(half, fcfsm, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc):
+    """τ of eqs. (30)-(35), (67) (or 70) of every lane into CMD, in the order of
+    controllers.fcfsmc.fixed_time_smc_law. ``half``: p = 0.5, q = 1.5 as literals (see the module
+    docstring); ``fcfsm``: the surface (25), else (27); ``acc`` scratch of 4 LANES."""
+    L = LANES
+    n = G.shape[1]
+    p = 0.5 if half else lp.p
+    qq = 1.5 if half else lp.q
+    delta, r, l1, l2, l3 = lp.delta, lp.r, lp.l1, lp.l2, lp.l3
+    tM, tcq, tg = tt[TT.M], tt[TT.cq], tt[TT.g]
+    S, V, T0, T1 = LAW_S * n, LAW_V * n, LAW_T0 * n, LAW_T1 * n
+    for i in range(n):
+        qd, dqd = ref[0, i], ref[1, i]
+        k0, k1, k2 = G[0, i], G[1, i], G[2, i]
+        for l in range(L):
+            s, v = surface_terms(X[i * L + l] - qd, X[(n + i) * L + l] - dqd, fcfsm, p, qq, delta, l1, l2, l3, k1, k2)
+            LAW[(S + i) * L + l] = s
+            LAW[(V + i) * L + l] = v
+            LAW[(T0 + i) * L + l] = Zt[(tcq + i) * L + l] + Zt[(tg + i) * L + l]
+        for l in range(L):  # its own loop: sig^r is a pow call (r = 1.2 of Table 1), which LLVM does not vectorise
+            LAW[(T1 + i) * L + l] = -k0 * _sig(LAW[(S + i) * L + l], r)
+    # eqs. (31), (32): τ0 += M0 q̈_d, τ1 -= M0 v (controllers._common.matvec_add, M0 of apply_m0_reading);
+    # the lanes innermost (a vector of 8), each lane's sum over j in the generic order
+    for i in range(n):
+        for l in range(L):
+            acc[l] = 0.0
+            acc[L + l] = 0.0
+        for j in range(n):
+            ddqd = ref[2, j]
+            for l in range(L):
+                mij = (m0s if i == j else 0.0) if m0s > 0.0 else Zt[(tM + i * n + j) * L + l]
+                acc[l] += mij * ddqd
+                acc[L + l] += mij * LAW[(V + j) * L + l]
+        for l in range(L):
+            LAW[(T0 + i) * L + l] += 1.0 * acc[l]
+            LAW[(T1 + i) * L + l] += -1.0 * acc[L + l]
+    # ||q||, ||q̇||, ||τ0 + τ1||, ||s|| (controllers._common.norm, norm_sum), summed over i in order
+    for l in range(4 * L):
+        acc[l] = 0.0
+    for i in range(n):
+        for l in range(L):
+            qi, dqi = X[i * L + l], X[(n + i) * L + l]
+            x = LAW[(T0 + i) * L + l] + LAW[(T1 + i) * L + l]
+            si = LAW[(S + i) * L + l]
+            acc[l] += qi * qi
+            acc[L + l] += dqi * dqi
+            acc[2 * L + l] += x * x
+            acc[3 * L + l] += si * si
+    gamma, s0, kk, b0, b1, b2 = lp.gamma, lp.s0, lp.k, lp.b0, lp.b1, lp.b2
+    for l in range(L):
+        u = robust_gain(kk, b0, b1, b2, gamma, math.sqrt(acc[l]), math.sqrt(acc[L + l]), math.sqrt(acc[2 * L + l]))
+        acc[l] = u
+        acc[L + l] = math.sqrt(acc[3 * L + l]) + s0  # the denominator of eq. (67)
+    for i in range(n):
+        for l in range(L):
+            t2 = boundary_layer_torque(LAW[(S + i) * L + l], acc[L + l], acc[l])
+            CMD[i * L + l] = LAW[(T0 + i) * L + l] + LAW[(T1 + i) * L + l] + t2
+
+
+@lane_kernel
+def arm_law(ctx, k, j, t):
+    """The block on the two-link engine: the command of every lane into the rows cmd, from the
+    state rows (the exact sensor) and the reference; the exponent case as a compile-time choice
+    (two loops, no exponent test per lane: LLVM does not unswitch the loop itself); the surface
+    stays a select per lane (four loops made the first batch's compile 2.3 times as long, fxsmc
+    reproduce fixed-time with an empty cache 181 s against 79 s, for no measured gain)."""
+    ref = ctx.ref
+    qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = ref[0, 0], ref[0, 1], ref[1, 0], ref[1, 1], ref[2, 0], ref[2, 1]
+    if ctx.half:
+        _law_lanes(True, ctx.fcfsm, ctx.Z, ctx.nom, ctx.law, ctx.gains, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
+    else:
+        _law_lanes(False, ctx.fcfsm, ctx.Z, ctx.nom, ctx.law, ctx.gains, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
+    return STATUS_OK
+
+
+@lane_kernel
+def robot_law(ctx, k, j, t):
+    """The block on the robot engine: the nominal model's M0, C0 q̇, G0 over the lanes (the
+    straight-line terms kernel on the measured rows of Zt), then the command into CMD; the
+    exponent case and the surface as compile-time choices (four loops, no test per lane)."""
+    ctx.kt(ctx.Zt)
+    lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc = (ctx.law, ctx.gains, ctx.X, ctx.Zt, ctx.tt, ctx.ref, ctx.LAW, ctx.CMD,
+                                                 ctx.m0s, ctx.acc)
+    if ctx.half:
+        if ctx.fcfsm:
+            _robot_law(True, True, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
+        else:
+            _robot_law(True, False, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
+    elif ctx.fcfsm:
+        _robot_law(False, True, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
+    else:
+        _robot_law(False, False, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
+    return STATUS_OK
