@@ -149,3 +149,112 @@ def test_the_compiled_loop_runs_a_block_added_to_the_declaration(tmp_path):
     same_torque = simulate(TwoLinkArm.paper_true(), OpenLoop(torque=[1.5, 1.75]), q0=[1.0, 1.5], t_final=0.05, dt=1e-4)
     assert np.array_equal(q, same_torque.q)
     assert np.all(tau == [1.0, 2.0])  # the held command, before the new block
+
+
+# -- the lanes (simulation._lanes, simulation._robot_lanes): built from the same declaration
+
+def test_the_lane_engines_run_the_declared_instant_in_its_order():
+    from fxsmc.simulation import _lanes, _robot_lanes
+
+    for engine, fn in (("two-link", _lanes._instant), ("robot", _robot_lanes._instant)):
+        calls = [line.split("=")[1].split("(")[0].strip() for line in fn.py_func.__doc__.splitlines()
+                 if "status = block_" in line]
+        assert calls == [f"block_{b}" for b in blocks.CONTROL_INSTANT]
+        for b in blocks.CONTROL_INSTANT:
+            assert fn.py_func.__globals__[f"block_{b}"] is blocks.BLOCKS[b].lanes.kernels[engine]
+
+
+def test_a_block_without_a_lane_form_sends_the_batch_to_the_generic_engine():
+    """lanes_refusal (what batch._lanes_do_not_apply reads) names a block with no lane form, and
+    the settings a lane form refuses, with the messages the batch gives."""
+    scratch = dict(blocks.BLOCKS)
+    blocks.register(blocks.Block("torque_offset", torque_offset), scratch)
+    order = (*blocks.CONTROL_INSTANT, "torque_offset")
+    run, _ = _prepared()
+    assert blocks.lanes_refusal("two-link", FCFSMC(), run) == ""
+    assert "torque_offset" in blocks.lanes_refusal("two-link", FCFSMC(), run, order, scratch)
+    with pytest.raises(ValueError, match="no lane form"):
+        blocks.lane_instant("two-link", order, scratch)
+    noisy, _ = _prepared(sensor=Sensor(encoder_bits=14), actuator=Actuator(delay=1))
+    assert blocks.lanes_refusal("robot", FCFSMC(), noisy) == ("the sensor is not exact; an actuator block (delay, "
+                                                               "bandwidth, torque noise) is on")
+    from fxsmc import NFTSMC
+
+    assert blocks.lanes_refusal("two-link", NFTSMC(), run) == "the law is not FCFSMC or Fixed TSMC"
+
+
+_ADDED_LANE_BLOCK = '''
+import sys
+
+import numpy as np
+from numba import njit
+
+from fxsmc import FCFSMC, TwoLinkArm, paper_reference, simulate_batch
+from fxsmc._kinds import STATUS_OK
+from fxsmc.simulation import _lanes, _loop, blocks
+from fxsmc.simulation._lane_tables import AT, LANES
+from fxsmc.simulation._system import HELD
+
+TAU_IN = HELD.index.tau_in
+
+
+@njit(_nrt=False, inline="always")
+def torque_offset(sys_, cfg, k, j, t, q, dq, ws):
+    ws.held[TAU_IN, 0] += 0.5
+    ws.held[TAU_IN, 1] -= 0.25
+    return STATUS_OK
+
+
+@njit(_nrt=False, inline="always")
+def torque_offset_lanes(ctx, k, j, t):
+    Z = ctx.Z
+    for l in range(LANES):
+        Z[(AT.tau_in + 0) * LANES + l] += 0.5
+        Z[(AT.tau_in + 1) * LANES + l] -= 0.25
+    return STATUS_OK
+
+
+scratch = dict(blocks.BLOCKS)
+blocks.register(blocks.Block("torque_offset", torque_offset, torque_offset,
+                             lanes=blocks.LaneForm({"two-link": torque_offset_lanes})), scratch)
+order = (*blocks.CONTROL_INSTANT, "torque_offset")
+# what importing the engines does once blocks.py declares the block, before anything is compiled
+_loop._instant = blocks.control_instant(order, scratch)
+_lanes._instant = blocks.lane_instant("two-link", order, scratch)
+q0s = np.random.default_rng(2).uniform(-1.5, 1.5, (11, 2))
+kw = dict(q0s=q0s, t_final=0.2, dt=1e-4, settling_threshold=1e-2)
+lanes = simulate_batch(TwoLinkArm.paper_true(), FCFSMC(), paper_reference(), threads=1, **kw)
+generic = simulate_batch(TwoLinkArm.paper_true(), FCFSMC(), paper_reference(), fast=False, **kw)
+assert lanes.info["path"] == "lanes" and generic.info["path"] == "generic"
+names = ("settling_time", "torque_min", "torque_max", "total_variation", "mae", "energy_sum", "chattering")
+np.savez(sys.argv[1], **{f"lanes_{k}": getattr(lanes, k) for k in names}, **{f"generic_{k}": getattr(generic, k) for k in names})
+'''
+
+
+@pytest.mark.slow
+def test_the_lanes_run_a_block_added_to_the_declaration(tmp_path):
+    """A new block with a lane form, in a scratch registry, in a fresh process with its own empty
+    compiled cache: the two-link lanes run it after the actuator; the plant receives the command
+    plus the offset, bitwise the lanes' run with that offset as a constant disturbance (the metrics
+    still see the law's command), and within rounding of the generic batch with the same block."""
+    import os
+    import subprocess
+    import sys
+
+    from fxsmc import simulate_batch
+    from fxsmc.disturbances import constant_disturbance
+
+    script, out = tmp_path / "added_lane_block.py", tmp_path / "runs.npz"
+    script.write_text(_ADDED_LANE_BLOCK)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}  # never the package's cache
+    subprocess.run([sys.executable, str(script), str(out)], env=env, check=True, timeout=1500)
+    got = np.load(out)
+    q0s = np.random.default_rng(2).uniform(-1.5, 1.5, (11, 2))
+    same = simulate_batch(TwoLinkArm.paper_true(), FCFSMC(), paper_reference(), constant_disturbance([0.5, -0.25]),
+                          q0s=q0s, t_final=0.2, dt=1e-4, settling_threshold=1e-2, threads=1)
+    assert same.info["path"] == "lanes"
+    for name in ("settling_time", "torque_min", "torque_max", "total_variation", "mae", "energy_sum", "chattering"):
+        assert np.array_equal(got[f"lanes_{name}"], getattr(same, name), equal_nan=True), name
+    assert np.array_equal(got["lanes_settling_time"], got["generic_settling_time"], equal_nan=True)
+    for name in ("torque_min", "torque_max", "total_variation", "mae", "energy_sum"):
+        np.testing.assert_allclose(got[f"lanes_{name}"], got[f"generic_{name}"], rtol=1e-9, atol=0, err_msg=name)

@@ -87,17 +87,6 @@ def _torque(nom, lp, G, q1, q2, w1, w2, ddqd1, ddqd2, s1, v1, s2_, v2):
     return (t01 + t11 + boundary_layer_torque(s1, denom, u), t02 + t12 + boundary_layer_torque(s2_, denom, u))
 
 
-@lane_kernel
-def _law_lanes(half, fcfsm, Z, nom, lp, G, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2):
-    """:func:`_law` on every lane into the command rows."""
-    L = LANES
-    for l in range(L):
-        c1, c2 = _law(half, fcfsm, nom, lp, G, Z[(AT.x + 0) * L + l], Z[(AT.x + 1) * L + l], Z[(AT.x + 2) * L + l],
-                      Z[(AT.x + 3) * L + l], qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
-        Z[(AT.cmd + 0) * L + l] = c1
-        Z[(AT.cmd + 1) * L + l] = c2
-
-
 #: rows of the law's lane table, per joint: s, (K1 F^p + K2 H^q) ė, τ0, τ1
 LAW_S, LAW_V, LAW_T0, LAW_T1 = 0, 1, 2, 3
 LAW_BLOCKS = 4
@@ -165,17 +154,28 @@ def _robot_law(half, fcfsm, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc):
 
 @lane_kernel
 def arm_law(ctx, k, j, t):
-    """The block on the two-link engine: the command of every lane into the rows cmd, from the
-    state rows (the exact sensor) and the reference; the exponent case as a compile-time choice
+    """The block on the two-link engine: :func:`_law` on every lane into the rows cmd, from the
+    state rows (the exact sensor) and the reference (one lane loop here, not a kernel of its own:
+    each level of inlined kernels costs compile time, measured in docs/performance.md, round 4);
+    the exponent case as a compile-time choice
     (two loops, no exponent test per lane: LLVM does not unswitch the loop itself); the surface
     stays a select per lane (four loops made the first batch's compile 2.3 times as long, fxsmc
     reproduce fixed-time with an empty cache 181 s against 79 s, for no measured gain)."""
-    ref = ctx.ref
+    ref, Z, nom, lp, G, fcfsm = ctx.ref, ctx.Z, ctx.nom, ctx.law, ctx.gains, ctx.fcfsm
     qd1, qd2, dqd1, dqd2, ddqd1, ddqd2 = ref[0, 0], ref[0, 1], ref[1, 0], ref[1, 1], ref[2, 0], ref[2, 1]
+    L = LANES
     if ctx.half:
-        _law_lanes(True, ctx.fcfsm, ctx.Z, ctx.nom, ctx.law, ctx.gains, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
+        for l in range(L):
+            c1, c2 = _law(True, fcfsm, nom, lp, G, Z[(AT.x + 0) * L + l], Z[(AT.x + 1) * L + l], Z[(AT.x + 2) * L + l],
+                          Z[(AT.x + 3) * L + l], qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
+            Z[(AT.cmd + 0) * L + l] = c1
+            Z[(AT.cmd + 1) * L + l] = c2
     else:
-        _law_lanes(False, ctx.fcfsm, ctx.Z, ctx.nom, ctx.law, ctx.gains, qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
+        for l in range(L):
+            c1, c2 = _law(False, fcfsm, nom, lp, G, Z[(AT.x + 0) * L + l], Z[(AT.x + 1) * L + l], Z[(AT.x + 2) * L + l],
+                          Z[(AT.x + 3) * L + l], qd1, qd2, dqd1, dqd2, ddqd1, ddqd2)
+            Z[(AT.cmd + 0) * L + l] = c1
+            Z[(AT.cmd + 1) * L + l] = c2
     return STATUS_OK
 
 

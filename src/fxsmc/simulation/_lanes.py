@@ -129,7 +129,7 @@ def _block(arm, first, runs_total, nom, lp, G, ref_kind, ref_par, dist_kind, dis
     # need alias checks against the stores into Z
     ctx = ArmLanes(Z, ref, ref_kind, ref_par, nom, lp, G, tau_max, lp.half > 0.0, lp.fcfsm > 0.0)
     to_control = 0
-    instant = 0
+    instant = n_steps - n_steps  # 0 as an int64: a literal 0 would type the instant for Literal[int](0) too
     for k in range(n_samples):
         t = t0 + k * dt
         if to_control == 0:

@@ -141,7 +141,7 @@ def _block(kf, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_pa
     ctx = RobotLanes(X, Zt, tt, kt, ref, ref_kind, ref_par, lp, G, lp.M0_scalar, lp.half > 0.0, lp.fcfsm > 0.0, LAW, acc,
                      CMD, HELD, TAU_IN, tau_max, stop)
     to_control = 0
-    instant = 0
+    instant = n_steps - n_steps  # 0 as an int64: a literal 0 would type the instant for Literal[int](0) too
     for k in range(n_samples):
         t = t0 + k * dt
         if to_control == 0:
