@@ -16,7 +16,7 @@ WS = namedtuple("WS", "K stage")
 
 @njit(_nrt=False, inline="always")
 def accel(q, v, tau, t):
-    """A nonlinear, time-varying test plant: q̈ = τ - 2 q - 0.3 q̇ + 0.1 q³ + sin-free forcing in t."""
+    """A nonlinear, time-varying test plant: q̈ = τ - 2 q - 0.3 q̇ + 0.1 q³ + 0.5 t²."""
     return tau - 2.0 * q - 0.3 * v + 0.1 * q * q * q + 0.5 * t * t
 
 
