@@ -6,15 +6,14 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
-from .._jit import _cached
+from .._jit import _cached, inlined
 
 
 def lane_kernel(fn):
-    """A kernel inlined into the lane loops, with the numpy error model."""
+    """A kernel inlined into the lane loops (once, into the kernel being compiled: ``_jit``'s
+    inlining rule), with the numpy error model."""
     # division by zero gives inf/nan instead of raising: a raise is a branch in every lane loop
-    return _cached(njit(_nrt=False, inline="always", error_model="numpy")(fn))
+    return _cached(inlined(fn, error_model="numpy"))
 
 
 # fdlibm __kernel_sin / __kernel_cos on |r| <= pi/4, and pi/2 in three parts for the reduction

@@ -30,7 +30,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .._jit import _cached
+from .._jit import _cached, inlined
 from .._kinds import INTEGRATOR_EULER, SIGNAL_ZERO, STATUS_OK, STATUS_SINGULAR
 from ..metrics import control_update, metrics_update
 from ..plants.straight_lanes import FT, TT
@@ -44,7 +44,7 @@ from .tableaus import RK4_A, RK4_B, RK4_B_DENOMINATOR, RK4_C, RK4_STAGES
 
 def _inline(fn):
     # division by zero gives inf/nan instead of raising: a raise is a branch in every lane loop
-    return _cached(njit(_nrt=False, inline="always", error_model="numpy")(fn))
+    return _cached(inlined(fn, error_model="numpy"))
 
 
 @_inline
