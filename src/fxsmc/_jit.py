@@ -187,8 +187,8 @@ class _BoundGlobals(dict):
         return self.module_globals[name]
 
 
-def bound_kernel(fn, name: str, doc: str, **bindings):
-    """A kernel (:func:`kernel`, disk-cached) of a copy of the plain function ``fn`` under the name
+def bound_kernel(fn, name: str, doc: str, compile_with=None, **bindings):
+    """A kernel (:func:`kernel`, or ``compile_with``; disk-cached) of a copy of the plain function ``fn`` under the name
     ``name``, in which the globals named in ``bindings`` are those objects: one body compiled into
     several kernels that differ in the kernels it calls (the fixed-step loop and its integrator's
     step), each a global of its copy, so that a call to it is compiled like a call to any global
@@ -198,7 +198,7 @@ def bound_kernel(fn, name: str, doc: str, **bindings):
     copy.__qualname__ = name
     copy.__module__ = fn.__module__
     copy.__doc__ = doc
-    return kernel(copy)
+    return (kernel if compile_with is None else compile_with)(copy)
 
 
 def is_cached(dispatcher) -> bool:

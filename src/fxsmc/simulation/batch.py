@@ -20,7 +20,7 @@ import numpy as np
 from numba import prange
 from numba.core.errors import NumbaExperimentalFeatureWarning
 
-from .._jit import jit
+from .._jit import bound_kernel, jit
 from .._kinds import INTEGRATOR_DOPRI5, INTEGRATOR_EULER, INTEGRATOR_RK4, STATUS_OK
 from .._validation import ParameterError
 from ..controllers import Controller
@@ -102,20 +102,29 @@ def _fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, di
                                      np.zeros((1, records.shape[2])))
 
 
-@jit(parallel=True, nogil=True)
-def _run_fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept,
-                     kept, x0, accs, records, codes, done, first, model_work, plant_work):
-    """:func:`_fixed_batch` of runs without a torque loop (states of 2 rows)."""
-    _fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept, kept,
-                 x0, accs, records, codes, done, first, model_work, plant_work, _loop.run_fixed)
+#: the fixed-step loop a copy of :func:`_fixed_batch_body` runs (bound per copy: _FIXED_BATCH)
+_LOOP = _loop.run_fixed
 
 
-@jit(parallel=True, nogil=True)
-def _run_fixed_batch_torque_loop(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg,
-                                 cfg_kept, kept, x0, accs, records, codes, done, first, model_work, plant_work):
-    """:func:`_fixed_batch` of runs with a torque loop (states of 3 rows)."""
+def _fixed_batch_body(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept,
+                      kept, x0, accs, records, codes, done, first, model_work, plant_work):
+    """:func:`_fixed_batch` with the loop ``_LOOP`` of its copy."""
     _fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept, kept,
-                 x0, accs, records, codes, done, first, model_work, plant_work, _loop.run_fixed_torque_loop)
+                 x0, accs, records, codes, done, first, model_work, plant_work, _LOOP)
+
+
+def _fixed_batch_kernel(torque_loop: bool, integrator: int):
+    name = f"_run_fixed_batch_{'rk4' if integrator == INTEGRATOR_RK4 else 'euler'}{'_torque_loop' if torque_loop else ''}"
+    return bound_kernel(_fixed_batch_body, name, f":func:`_fixed_batch` of runs of {name[18:]}.",
+                        compile_with=lambda f: jit(f, parallel=True, nogil=True),
+                        _LOOP=_loop.fixed_step_loop(STATE.size if torque_loop else 2, integrator))
+
+
+# one batch kernel per integrator and state layout, each calling its loop only (as simulate picks
+# its loop): a batch kernel calling run_fixed, which takes the integrator from the Config, also
+# compiled Euler's loop for an RK4 batch and linked both
+_FIXED_BATCH = {(torque_loop, integrator): _fixed_batch_kernel(torque_loop, integrator)
+                for torque_loop in (False, True) for integrator in (INTEGRATOR_RK4, INTEGRATOR_EULER)}
 
 
 @jit(parallel=True, nogil=True)
@@ -343,7 +352,7 @@ def simulate_batch(
             elif adaptive:
                 _run_dopri5_batch(*args, counters[a:b], controller.model.workspace_size(), plant.workspace_size())
             else:
-                fixed = _run_fixed_batch_torque_loop if x0.shape[1] > STATE.index.tau_a else _run_fixed_batch
+                fixed = _FIXED_BATCH[x0.shape[1] > STATE.index.tau_a, prep.cfg.integrator]
                 fixed(*args, controller.model.workspace_size(), plant.workspace_size())
             if progress:
                 progress(b / runs)
