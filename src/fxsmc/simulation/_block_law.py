@@ -8,8 +8,8 @@ from .._jit import inline_kernel, kernel
 from .._kinds import STATUS_LAW_FAILED, STATUS_OK
 from ..plants._dispatch import plant_terms
 from ..plugins import IN, SPLIT_A, SPLIT_B, SPLIT_YA, SPLIT_YB
-from ._lane_law import arm_law as law_lanes_arm
-from ._lane_law import robot_law as law_lanes_robot
+from ._lane_law import arm_law as law_lanes_arm  # noqa: F401 (the block's lane forms, registered in blocks.py)
+from ._lane_law import robot_law as law_lanes_robot  # noqa: F401
 
 
 @kernel
