@@ -99,16 +99,11 @@ def test_unknown_blocks_are_named():
         blocks.control_instant(("measure", "observer"))
 
 
-_ADDED_BLOCK = '''
-import sys
-
-import numpy as np
+# the scratch block both scripts below register: a constant torque offset after the actuator
+_OFFSET_BLOCK = '''
 from numba import njit
 
-from fxsmc import TwoLinkArm, simulate
 from fxsmc._kinds import STATUS_OK
-from fxsmc.controllers import OpenLoop
-from fxsmc.simulation import _loop, blocks
 from fxsmc.simulation._system import HELD
 
 TAU_IN = HELD.index.tau_in
@@ -119,6 +114,17 @@ def torque_offset(sys_, cfg, k, j, t, q, dq, ws):
     ws.held[TAU_IN, 0] += 0.5
     ws.held[TAU_IN, 1] -= 0.25
     return STATUS_OK
+'''
+
+_ADDED_BLOCK = '''
+import sys
+
+import numpy as np
+
+from fxsmc import TwoLinkArm, simulate
+from fxsmc.controllers import OpenLoop
+from fxsmc.simulation import _loop, blocks
+''' + _OFFSET_BLOCK + '''
 
 
 blocks.register(blocks.Block("torque_offset", torque_offset, torque_offset))  # the registry line
@@ -187,22 +193,11 @@ _ADDED_LANE_BLOCK = '''
 import sys
 
 import numpy as np
-from numba import njit
 
 from fxsmc import FCFSMC, TwoLinkArm, paper_reference, simulate_batch
-from fxsmc._kinds import STATUS_OK
 from fxsmc.simulation import _lanes, _loop, blocks
 from fxsmc.simulation._lane_tables import AT, LANES
-from fxsmc.simulation._system import HELD
-
-TAU_IN = HELD.index.tau_in
-
-
-@njit(_nrt=False, inline="always")
-def torque_offset(sys_, cfg, k, j, t, q, dq, ws):
-    ws.held[TAU_IN, 0] += 0.5
-    ws.held[TAU_IN, 1] -= 0.25
-    return STATUS_OK
+''' + _OFFSET_BLOCK + '''
 
 
 @njit(_nrt=False, inline="always")

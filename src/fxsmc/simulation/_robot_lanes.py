@@ -30,24 +30,20 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .._jit import _cached, inlined
+from .._jit import _cached
 from .._kinds import INTEGRATOR_EULER, SIGNAL_ZERO, STATUS_OK, STATUS_SINGULAR
 from ..metrics import control_update, metrics_update
 from ..plants.straight_lanes import FT, TT
 from ..signals import signal_eval
 from ._lane_law import LAW_BLOCKS
 from ._lane_stages import lane_euler, lane_step
+from ._lane_math import lane_kernel
 from ._lane_tables import LANES, RobotLanes
 from ._lanes import lane_state_status
 from .blocks import lane_instant
 from .tableaus import RK4_A, RK4_B, RK4_B_DENOMINATOR, RK4_C, RK4_STAGES
 
-def _inline(fn):
-    # division by zero gives inf/nan instead of raising: a raise is a branch in every lane loop
-    return _cached(inlined(fn, error_model="numpy"))
-
-
-@_inline
+@lane_kernel
 def _robot_inputs(ctx, t):
     """The stage's input besides the state: the held torque plus τ_d(t) into the rows f of ABA's
     table (once per node of the tableau)."""
@@ -68,7 +64,7 @@ def _robot_inputs(ctx, t):
     return 0.0
 
 
-@_inline
+@lane_kernel
 def _robot_begin(ctx, inp, src, so, first):
     """ABA over the 8 lanes at the stage state, which is ABA's own rows q, q̇ (the generated step
     writes the next stage state there); at the first stage the state is copied in from ``src``."""
@@ -82,7 +78,7 @@ def _robot_begin(ctx, inp, src, so, first):
     kf(Zf)
 
 
-@_inline
+@lane_kernel
 def _robot_slopes(ctx, inp, src, so, groups, i, l):
     """(q̇_i, q̈_i) of lane l: the stage state's velocity and ABA's acceleration (a pivot that is not
     positive has cleared the lane's ok row)."""

@@ -114,8 +114,8 @@ def _fixed_batch_body(plant, model, law, states, plant_pars, reference, dist_kin
 
 
 def _fixed_batch_kernel(torque_loop: bool, integrator: int):
-    name = f"_run_fixed_batch_{'rk4' if integrator == INTEGRATOR_RK4 else 'euler'}{'_torque_loop' if torque_loop else ''}"
-    return bound_kernel(_fixed_batch_body, name, f":func:`_fixed_batch` of runs of {name[18:]}.",
+    variant = f"{'rk4' if integrator == INTEGRATOR_RK4 else 'euler'}{'_torque_loop' if torque_loop else ''}"
+    return bound_kernel(_fixed_batch_body, f"_run_fixed_batch_{variant}", f":func:`_fixed_batch` of runs of {variant}.",
                         compile_with=lambda f: jit(f, parallel=True, nogil=True),
                         _LOOP=_loop.fixed_step_loop(STATE.size if torque_loop else 2, integrator))
 

@@ -121,19 +121,30 @@ STAGE_SLOPES = _block_stage.slopes_ideal
 STAGE_SLOPES_TORQUE_LOOP = _block_stage.slopes_torque_loop
 
 
-def instant_source(order=CONTROL_INSTANT, registry: dict[str, Block] | None = None, continuous: bool = False,
-                   name: str = "control_instant") -> str:
-    """Python source of the control instant running ``order``'s blocks (from ``registry``)."""
-    registry = BLOCKS if registry is None else registry
-    lines = [f"def {name}(sys_, cfg, k, j, t, q, dq, ws):"]
-    for block in order:
-        if (continuous and registry[block].continuous is None):
-            continue
-        lines += [f"    status = block_{block}(sys_, cfg, k, j, t, q, dq, ws)",
+def _sequence_source(name: str, arguments: str, blocks) -> str:
+    """Python source of ``name(arguments)`` calling ``block_<b>(arguments)`` for each of ``blocks``
+    in order, returning the first status that is not ``STATUS_OK``."""
+    lines = [f"def {name}({arguments}):"]
+    for block in blocks:
+        lines += [f"    status = block_{block}({arguments})",
                   "    if status != STATUS_OK:",
                   "        return status"]
     lines.append("    return STATUS_OK")
     return "\n".join(lines) + "\n"
+
+
+def _check_known(order, registry: dict[str, Block]) -> None:
+    unknown = [b for b in order if b not in registry]
+    if unknown:
+        raise ValueError(f"unknown block(s) {unknown}; registered: {sorted(registry)}")
+
+
+def instant_source(order=CONTROL_INSTANT, registry: dict[str, Block] | None = None, continuous: bool = False,
+                   name: str = "control_instant") -> str:
+    """Python source of the control instant running ``order``'s blocks (from ``registry``)."""
+    registry = BLOCKS if registry is None else registry
+    blocks = [b for b in order if not (continuous and registry[b].continuous is None)]
+    return _sequence_source(name, "sys_, cfg, k, j, t, q, dq, ws", blocks)
 
 
 def control_instant(order=CONTROL_INSTANT, registry: dict[str, Block] | None = None, continuous: bool = False,
@@ -141,9 +152,7 @@ def control_instant(order=CONTROL_INSTANT, registry: dict[str, Block] | None = N
     """The compiled control instant of ``order`` (``continuous``: each block's continuous form);
     ``inline`` inlines it into its caller at Numba's level, else it is a call."""
     registry = BLOCKS if registry is None else registry
-    unknown = [b for b in order if b not in registry]
-    if unknown:
-        raise ValueError(f"unknown block(s) {unknown}; registered: {sorted(registry)}")
+    _check_known(order, registry)
     name = "control_instant_continuous" if continuous else "control_instant"
     source = instant_source(order, registry, continuous, name)
     namespace = {"STATUS_OK": STATUS_OK}
@@ -153,15 +162,9 @@ def control_instant(order=CONTROL_INSTANT, registry: dict[str, Block] | None = N
                             inline)
 
 
-def lane_instant_source(engine: str, order=CONTROL_INSTANT, name: str = "lane_instant") -> str:
-    """Python source of the control instant of ``order``'s blocks over 8 lanes of ``engine``."""
-    lines = [f"def {name}(ctx, k, j, t):"]
-    for block in order:
-        lines += [f"    status = block_{block}(ctx, k, j, t)",
-                  "    if status != STATUS_OK:",
-                  "        return status"]
-    lines.append("    return STATUS_OK")
-    return "\n".join(lines) + "\n"
+def lane_instant_source(order=CONTROL_INSTANT, name: str = "lane_instant") -> str:
+    """Python source of the control instant of ``order``'s blocks over 8 lanes."""
+    return _sequence_source(name, "ctx, k, j, t", order)
 
 
 def lanes_missing(engine: str, order=CONTROL_INSTANT, registry: dict[str, Block] | None = None) -> str:
@@ -186,16 +189,14 @@ def lane_instant(engine: str, order=CONTROL_INSTANT, registry: dict[str, Block] 
     """The compiled control instant of ``order`` over 8 lanes of ``engine`` (each block's lane
     form), inlined into the engine's loop as :func:`control_instant` is into the generic one."""
     registry = BLOCKS if registry is None else registry
-    unknown = [b for b in order if b not in registry]
-    if unknown:
-        raise ValueError(f"unknown block(s) {unknown}; registered: {sorted(registry)}")
+    _check_known(order, registry)
     missing = lanes_missing(engine, order, registry)
     if missing:
         raise ValueError(missing)
     name = "lane_instant"
     namespace = {"STATUS_OK": STATUS_OK}
     namespace.update({f"block_{b}": registry[b].lanes.kernels[engine] for b in order})
-    return generated_kernel(lane_instant_source(engine, order, name), name, namespace, "fxsmc.simulation.blocks",
+    return generated_kernel(lane_instant_source(order, name), name, namespace, "fxsmc.simulation.blocks",
                             f"The control instant of blocks {order} over the {engine} lanes", True)
 
 
