@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fxsmc import FCFSMC, TwoLinkArm, experiment_reference, paper_disturbance, paper_reference, simulate
-from fxsmc.signals import TabulatedSignal
+from fxsmc.signals import QuinticSignal, TabulatedSignal, ZeroSignal
 
 
 @pytest.mark.parametrize("signal", [paper_reference(), experiment_reference(), paper_disturbance("200")])
@@ -18,6 +18,20 @@ def test_series_derivatives_match_finite_differences(signal):
         ym, dym, _ = signal.evaluate(t - h)
         assert dy == pytest.approx((yp - ym) / (2 * h), rel=1e-6, abs=1e-6)
         assert ddy == pytest.approx((dyp - dym) / (2 * h), rel=1e-5, abs=1e-4)
+
+
+@pytest.mark.parametrize("signal", [
+    paper_reference(), experiment_reference(), paper_disturbance("200"), ZeroSignal(3),
+    QuinticSignal((0.1, -0.4), (1.0, 0.5), duration=2.0, t0=0.5),
+    TabulatedSignal.from_samples(np.linspace(0, 2, 41), np.sin(np.linspace(0, 2, 41))),
+], ids=["paper", "experiment", "disturbance", "zero", "quintic", "table"])
+def test_sample_is_evaluate_at_each_time(signal):
+    times = np.concatenate([np.linspace(-0.5, 5.0, 23), [1e-300, 7.25]])  # before, inside and after each form
+    y, dy, ddy = signal.sample(times)
+    assert y.shape == dy.shape == ddy.shape == (times.size, signal.n)
+    for k, t in enumerate(times):
+        for got, want in zip((y[k], dy[k], ddy[k]), signal.evaluate(t)):
+            assert np.array_equal(got, want)  # the same compiled evaluator: bitwise
 
 
 def test_paper_reference_and_disturbance_values():

@@ -159,9 +159,10 @@ def _estimate(plant, model, reference, disturbance, M0, t0, t_final, velocity_ma
     rng = np.random.default_rng(seed)
     lo, hi = _position_box(plant)
     ts = np.linspace(t0, t_final, 201)
-    ref = [reference.evaluate(t) for t in ts]
-    v_env = np.max(np.abs([r[1] for r in ref]), axis=0) + velocity_margin
-    taud = (np.zeros((ts.size, n)) if disturbance is None else np.array([disturbance.evaluate(t)[0] for t in ts]))
+    y, dy, ddy = reference.sample(ts)
+    ref = list(zip(y, dy, ddy))  # (q_d, q̇_d, q̈_d) per time
+    v_env = np.max(np.abs(dy), axis=0) + velocity_margin
+    taud = np.zeros((ts.size, n)) if disturbance is None else disturbance.sample(ts)[0]
 
     def draw(count):
         q = rng.uniform(lo, hi, (count, n))

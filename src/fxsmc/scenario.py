@@ -526,8 +526,7 @@ def _limit_warnings(plant, reference, t0: float, t_final: float, samples: int = 
     lo, hi = plant.position_limits
     vmax = plant.velocity_limits
     ts = np.linspace(t0, t_final, samples)
-    y = np.array([reference.evaluate(t)[0] for t in ts])
-    dy = np.array([reference.evaluate(t)[1] for t in ts])
+    y, dy, _ = reference.sample(ts)
     out = []
     for i, name in enumerate(plant.joint_names):
         if np.any(y[:, i] < lo[i]) or np.any(y[:, i] > hi[i]):

@@ -136,6 +136,17 @@ class Signal:
         signal_eval(self.kind, self.pack(), float(t), y, dy, ddy)
         return y, dy, ddy
 
+    def sample(self, times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """y, ẏ, ÿ at each of ``times``, as three (len(times), n) arrays: :meth:`evaluate`'s values,
+        packed once (a signal's check at a run's start costs about a tenth of evaluating it time
+        by time)."""
+        times = np.asarray(times, dtype=float).ravel()
+        data = self.compiled()
+        values = np.empty((3, times.size, self.n))
+        for k, t in enumerate(times.tolist()):
+            signal_eval(data.kind, data.par, t, values[0, k], values[1, k], values[2, k])
+        return values[0], values[1], values[2]
+
 
 @dataclass(frozen=True)
 class Term:

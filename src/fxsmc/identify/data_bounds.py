@@ -72,7 +72,7 @@ def data_bounds(plant, nominal, summary: dict, reference, *, t0: float = 0.0, t_
     lo = np.where(np.isfinite(lo), lo, -np.pi)
     hi = np.where(np.isfinite(hi), hi, np.pi)
     ts = np.linspace(t0, t_final, 201)
-    v_env = np.max(np.abs([reference.evaluate(t)[1] for t in ts]), axis=0) + velocity_margin
+    v_env = np.max(np.abs(reference.sample(ts)[1]), axis=0) + velocity_margin
     q = rng.uniform(lo, hi, (states, n))
     dq = rng.uniform(-v_env, v_env, (states, n))
     w, V = np.linalg.eigh(0.5 * (cov + cov.T))

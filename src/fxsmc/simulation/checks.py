@@ -153,10 +153,12 @@ def check_signal(what: str, signal, n: int, t0: float, t_final: float) -> None:
     error NaN, which no threshold can judge."""
     if signal.n != n:
         raise ParameterError(f"{what} has {signal.n} channels but the plant has {n} joints")
-    for t in np.linspace(t0, t_final, SIGNAL_CHECK_POINTS + 1):
-        values = signal.evaluate(float(t))
-        if not all(np.all(np.isfinite(v)) for v in values):
-            raise ParameterError(f"{what} is not finite at t = {t:g} s: y, dy, ddy = {[v.tolist() for v in values]}")
+    times = np.linspace(t0, t_final, SIGNAL_CHECK_POINTS + 1)
+    values = signal.sample(times)
+    finite = np.all([np.isfinite(v).all(axis=1) for v in values], axis=0)
+    if not finite.all():
+        k = int(np.argmin(finite))  # the first time at which it is not
+        raise ParameterError(f"{what} is not finite at t = {times[k]:g} s: y, dy, ddy = {[v[k].tolist() for v in values]}")
 
 
 def _samples(horizon: float, dt: float, keep_every: int, n: int, name: Names) -> int:
