@@ -106,15 +106,39 @@ def test_bound_kernels_share_a_body_call_their_own_step_and_are_cached_apart(tmp
     assert run() == (20.0, 30.0, 1, 1)  # both loaded from the cache, each its own
 
 
-def test_a_first_run_compiles_the_loop_of_its_integrator_only():
-    """simulate picks the loop compiled for the run's integrator (_loop.fixed_step_loop), so a
-    first RK4 run compiles neither Euler's loop nor the run-time choice of the two."""
+def test_a_first_run_compiles_the_loop_of_its_integrator_and_forms_only():
+    """simulate picks the loop compiled for the run's integrator and its plant's and law's forms
+    (_loop.fixed_step_loop), so a first RK4 run compiles neither Euler's loop, nor the run-time
+    choice of the two, nor the loop of every plant and law."""
     script = ("from fxsmc import FCFSMC, TwoLinkArm, simulate; from fxsmc.simulation import _loop; "
               "simulate(TwoLinkArm(), FCFSMC(), q0=[1.0, 1.5], t_final=1e-3, dt=1e-4); "
-              "print(*(len(k.signatures) for k in (_loop.run_fixed_rk4, _loop.run_fixed_euler, _loop.run_fixed)))")
+              "own = _loop.fixed_step_loop(2, 1, ('two_link', 'two_link')); "
+              "print(*(len(k.signatures) for k in (own, _loop.run_fixed_rk4, _loop.run_fixed_euler, _loop.run_fixed)))")
     # the package's cache as it is (warm: a load, which counts as a signature too; cold: a compile)
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout
-    assert out.split() == ["1", "0", "0"]
+    assert out.split() == ["1", "0", "0", "0"]
+
+
+FIRST_RUN_SCRIPT = """from numba.core import event
+compiled = []
+class L(event.Listener):
+    def on_start(self, e): compiled.append(e.data['dispatcher'].py_func.__qualname__)
+    def on_end(self, e): pass
+from fxsmc import FCFSMC, TwoLinkArm, simulate
+with event.install_listener('numba:compile', L()):
+    simulate(TwoLinkArm(), FCFSMC(), q0=[1.0, 1.5], t_final=1e-3, dt=1e-4)
+print(*compiled)
+"""
+
+
+def test_a_first_two_link_run_compiles_no_path_of_another_plant_or_law(tmp_path):
+    """With an empty cache, the two-link arm's first run compiles its forms' loop and not the
+    general forward dynamics or the split law, which only a robot's or a user's plant calls."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    compiled = subprocess.run([sys.executable, "-c", FIRST_RUN_SCRIPT], env=env, check=True, capture_output=True,
+                              text=True).stdout.split()
+    assert "run_fixed_rk4__two_link__two_link" in compiled and "fixed_time_smc_law" in compiled
+    assert not {"_forward_general", "split_law", "run_fixed_rk4", "run_fixed"} & set(compiled), compiled
 
 
 NESTED_MODULE = """from fxsmc._jit import inline_kernel, kernel
@@ -151,9 +175,9 @@ def test_inlined_kernels_are_inlined_into_the_kernel_not_into_each_other(tmp_pat
 
 
 def test_the_loop_is_compiled_once_for_single_runs_and_the_generic_batch():
-    """The generic batch engine calls run_fixed(..., 0, ...) from compiled code, which calls the
-    loop of the run's integrator: the same one signature of plain types as simulate's call from
-    Python (it was one more, the whole loop compiled again), and the same numbers."""
+    """The generic batch engine calls the loop of the run's integrator and forms from compiled
+    code: the same loop and the same one signature of plain types as simulate's call from Python
+    (it was one more, the whole loop compiled again), and the same numbers."""
     import numpy as np
     from numba.core import types
 
@@ -165,12 +189,11 @@ def test_the_loop_is_compiled_once_for_single_runs_and_the_generic_batch():
     batch = simulate_batch(arm, SFSMC(), paper_reference(), q0s=np.array([[1.0, 1.5], [1.1, 1.4]]), t_final=2e-3,
                            dt=1e-4, sensor=Sensor(noise_q=1e-6, seed=3))
     assert batch.status.tolist() == ["ok", "ok"] and single.status == "ok"
-    # simulate's call from Python: one signature of plain types
-    assert len(_loop.run_fixed_rk4.signatures) == 1, _loop.run_fixed_rk4.signatures
-    assert not any(isinstance(a, types.Literal) for a in _loop.run_fixed_rk4.signatures[0])
-    # the batch's call from compiled code: the same types (none in this process when the batch
-    # kernel came from the disk cache, which holds run_fixed linked into it)
-    assert _loop.run_fixed.signatures in ([], _loop.run_fixed_rk4.signatures), _loop.run_fixed.signatures
+    loop = _loop.fixed_step_loop(2, 1, ("two_link", "two_link"))
+    # simulate's call from Python: one signature of plain types (the batch's, from compiled code,
+    # the same one, or none in this process when its kernel came from the disk cache)
+    assert len(loop.signatures) == 1, loop.signatures
+    assert not any(isinstance(a, types.Literal) for a in loop.signatures[0])
     # the batch's run 0 is the single run (same start, same noise stream)
     assert batch.mae[0] == single.metrics.mae and batch.torque_max[0].tolist() == single.metrics.torque_max
 

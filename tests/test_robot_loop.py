@@ -81,3 +81,47 @@ def test_scalar_reading_bounds_the_inverse_inertia_eigenvalues():
     lo, hi = arm.inverse_mass_eigenvalue_range()
     assert b.m1 < lo and b.m2 > hi  # eq. (36) with its margin
     assert b.held_out["gamma_violations"] == 0 and b.held_out["b_violations"] == 0
+
+
+def _generic_run(plant, law, **kw):
+    """The run of ``simulate(plant, law, REFERENCE, **kw)`` on the loop of every plant and law
+    (_loop.run_fixed: the forms chosen at run time), its final state and records."""
+    from fxsmc.metrics import new_accumulator
+    from fxsmc.simulation import _loop
+    from fxsmc.simulation._system import record_width, workspace
+    from fxsmc.simulation.simulate import prepare_run
+
+    prep = prepare_run(plant, law, REFERENCE, **kw)
+    x = prep.x0.copy()
+    ws = workspace(plant.n, law.model.workspace_size(), plant.workspace_size(), prep.cfg.delay)
+    out = np.zeros((prep.n_samples + 1, record_width(plant.n)))
+    code, done = _loop.run_fixed(prep.system, prep.cfg, 0, prep.n_samples, prep.n_samples - 1, x, ws,
+                                 new_accumulator(plant.n), out)
+    assert code == 0 and done == prep.n_samples
+    return x, out[:done]
+
+
+@pytest.mark.parametrize("dynamics", ["straight", "generic"])
+@pytest.mark.parametrize("law", [FCFSMC(b0=15.0, m1=0.9, m2=1.1), PDGravity(kp=400.0, kd=40.0)], ids=lambda c: c.name)
+def test_the_loop_of_a_robots_forms_is_the_loop_of_every_plant_bit_for_bit(law, dynamics):
+    """simulate runs the loop compiled for the run's forms (the robot's own ABA or its terms and a
+    Cholesky solve; the split law or the whole one over the model's terms function), the
+    generic loop chooses them at run time: the same statements, so the same bits."""
+    import dataclasses
+
+    from fxsmc.simulation import _loop
+    from fxsmc.simulation._system import RECORD
+    from fxsmc.simulation.simulate import prepare_run
+
+    arm = RobotArm.example("panda", armature=0.1, payload_mass=1.5, payload_com=(0.0, 0.0, 0.1), dynamics=dynamics)
+    law = dataclasses.replace(law, model=arm.nominal())
+    kw = dict(q0=Q0, t_final=0.02, dt=1e-4)
+    r = simulate(arm, law, REFERENCE, **kw)
+    forms = _loop.loop_forms(prepare_run(arm, law, REFERENCE, **kw).system)
+    assert forms == ("own_forward" if dynamics == "straight" else "general",
+                     "split" if law.name == "fcfsmc" and dynamics == "straight" else "user")
+    x, rec = _generic_run(arm, law, **kw)
+    assert np.array_equal(r.q[-1], x[0]) and np.array_equal(r.dq[-1], x[1])
+    for name in ("q", "dq", "s", "tau"):
+        block = RECORD.names.index(name)
+        assert np.array_equal(getattr(r, name), rec[:, 1 + block * 7:1 + (block + 1) * 7]), name

@@ -5,6 +5,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from fxsmc import FCFSMC, SFSMC, PDGravity, SimulationDiverged, TwoLinkArm, paper_reference, simulate
+from fxsmc._kinds import INTEGRATOR_EULER, INTEGRATOR_RK4
 from fxsmc._validation import ParameterError
 from fxsmc.controllers import OpenLoop
 from fxsmc.metrics import metrics_from_samples
@@ -155,7 +156,7 @@ def test_runs_with_other_parameters_reuse_the_compiled_loop(arm):
     from fxsmc import NFTSMC, FixedTSMC
     from fxsmc.simulation import _loop
 
-    loops = (_loop.run_fixed_rk4, _loop.run_fixed_euler)
+    loops = tuple(_loop.fixed_step_loop(2, i, ("two_link", "two_link")) for i in (INTEGRATOR_RK4, INTEGRATOR_EULER))
     before = [len(loop.signatures) for loop in loops]
     a = simulate(arm, FCFSMC(K0=1.0), q0=Q0, t_final=0.02, dt=1e-4)
     b = simulate(TwoLinkArm(m2=2.0), FCFSMC(K0=3.0, M0="scalar"), q0=Q0, t_final=0.02, dt=1e-4, integrator="euler")
@@ -163,3 +164,35 @@ def test_runs_with_other_parameters_reuse_the_compiled_loop(arm):
     for law in (FixedTSMC(), SFSMC(), NFTSMC(), PDGravity(), OpenLoop(torque=1.0)):
         simulate(arm, law, q0=Q0, t_final=0.01, dt=1e-4)
     assert [len(loop.signatures) for loop in loops] == [max(b, 1) for b in before]
+
+
+@pytest.mark.parametrize("integrator, hardware", [("rk4", {}), ("euler", {}),
+                                                  ("rk4", {"actuator": {"bandwidth_hz": 200.0, "delay": 1}}),
+                                                  ("euler", {"actuator": {"bandwidth_hz": 200.0}, "sensor": {}})])
+def test_the_loop_of_the_two_link_forms_is_the_loop_of_every_plant_bit_for_bit(integrator, hardware):
+    """simulate runs the loop compiled for the two-link arm's forms (its closed form, the whole law
+    over its nominal model's terms), the generic loop (run_fixed, run_fixed_torque_loop) chooses
+    them at run time: the same statements, so the same bits, with and without a torque loop."""
+    from fxsmc import Actuator, Sensor
+    from fxsmc.metrics import new_accumulator
+    from fxsmc.simulation import _loop
+    from fxsmc.simulation._system import RECORD, record_width, workspace
+    from fxsmc.simulation.simulate import prepare_run
+
+    arm, law = TwoLinkArm.paper_true(), FCFSMC(p=0.6, M0="nominal")
+    kw = dict(q0=Q0, t_final=0.02, dt=1e-4, integrator=integrator, control_period=2e-4,
+              actuator=Actuator(**hardware["actuator"]) if "actuator" in hardware else None,
+              sensor=Sensor(encoder_bits=17, velocity="difference", noise_q=1e-6, seed=2) if "sensor" in hardware else None)
+    r = simulate(arm, law, paper_reference(), **kw)
+    prep = prepare_run(arm, law, paper_reference(), **kw)
+    assert _loop.loop_forms(prep.system) == ("two_link", "two_link")
+    x = prep.x0.copy()
+    ws = workspace(2, law.model.workspace_size(), arm.workspace_size(), prep.cfg.delay)
+    out = np.zeros((prep.n_samples + 1, record_width(2)))
+    code, done = _loop.fixed_step_loop(x.shape[0])(prep.system, prep.cfg, 0, prep.n_samples, prep.n_samples - 1, x, ws,
+                                                   new_accumulator(2), out)
+    assert code == 0 and done == prep.n_samples
+    assert np.array_equal(r.q[-1], x[0]) and np.array_equal(r.dq[-1], x[1])
+    for name in ("q", "dq", "s", "tau"):
+        block = RECORD.names.index(name)
+        assert np.array_equal(getattr(r, name), out[:done, 1 + block * 2:1 + (block + 1) * 2]), name

@@ -180,7 +180,8 @@ class _BoundGlobals(dict):
     its module's globals when it is used (so a module global replaced later is still seen)."""
 
     def __init__(self, module_globals: dict, bindings: dict):
-        super().__init__(bindings, __name__=module_globals["__name__"], __builtins__=module_globals["__builtins__"])
+        # a generated function's globals (exec's scope) have no __name__
+        super().__init__(bindings, __name__=module_globals.get("__name__"), __builtins__=module_globals["__builtins__"])
         self.module_globals = module_globals
 
     def __missing__(self, name):

@@ -15,8 +15,8 @@ that no kernel is compiled by both: on a machine whose cores are all busy the tw
 core and a duplicate would cost its whole compile time (measured: a full ``fxsmc reproduce`` at
 load 5 on 2 cores, 190 s in one process, 335 s with both compiling the lanes).
 
-It starts only where it can help: at least two cores, and the loop (``run_fixed_rk4``) not yet in
-the cache for these sources. ``FXSMC_WARMUP=0`` turns it off.
+It starts only where it can help: at least two cores, and the loop of the paper's runs (RK4 over
+the two-link arm's forms, :data:`PAPER_FORMS`) not yet in the cache for these sources. ``FXSMC_WARMUP=0`` turns it off.
 
     python -m fxsmc.experiments._warmup --m0 nominal fixed-time:0 fixed-time:1
 """
@@ -44,11 +44,17 @@ def plan(selected: list[str], M0: str) -> list[str]:
     return jobs[1:] if jobs and jobs[0].startswith(f"{selected[0]}:") else jobs
 
 
+#: the loop forms of the reproduction's runs on the paper's arm (``simulation._loop.loop_forms``:
+#: the two-link closed form, the whole law over the two-link nominal model)
+PAPER_FORMS = ("two_link", "two_link")
+
+
 def cache_is_cold() -> bool:
     from .._jit import is_cached
+    from .._kinds import INTEGRATOR_RK4
     from ..simulation import _loop
 
-    return not is_cached(_loop.run_fixed_rk4)
+    return not is_cached(_loop.fixed_step_loop(2, INTEGRATOR_RK4, PAPER_FORMS))
 
 
 class Warmup:

@@ -8,6 +8,15 @@ ABA), else its terms and a Cholesky solve, kept out of line.
 
 Adding a built-in model: a kind code in ``fxsmc._kinds``, a branch here, and a
 :class:`~fxsmc.plants.base.Plant` subclass. A user's model needs no edit: see :mod:`fxsmc.plugins`.
+
+Forms
+-----
+:func:`plant_forward` and :func:`plant_terms` choose at run time, so one loop compiles every
+model's path. A run's plant has one of them, known before the loop is compiled: the *forms*
+(:data:`FORWARD_FORMS`, :data:`TERMS_FORMS`, chosen by :func:`forward_form`, :func:`terms_form`)
+are each one path alone, the same statements as that branch, for a loop compiled per form
+(:func:`fxsmc.simulation._loop.fixed_step_loop`): the Panda's loop then holds no closed form of
+the two-link arm at its four RK4 stages, the two-link arm's no general path.
 """
 
 from __future__ import annotations
@@ -94,6 +103,52 @@ def _forward_general(plant, q, dq, f, ddq, M, cq, g, L, work):
     for i in range(n):
         f[i] -= cq[i] + g[i]
     return solve_spd(M, f, ddq, L)
+
+
+@inline_kernel
+def two_link_forward_of(plant, q, dq, f, ddq, M, cq, g, L, work):
+    """:func:`plant_forward` of the two-link arm (eq. 68): its closed form."""
+    return two_link_forward(plant.par, q, dq, f, ddq)
+
+
+@inline_kernel
+def own_forward(plant, q, dq, f, ddq, M, cq, g, L, work):
+    """:func:`plant_forward` of a plant that brings its own forward dynamics (a robot's ABA)."""
+    return plant.forward(plant.par, q, dq, f, ddq, work)
+
+
+@inline_kernel
+def two_link_terms_of(plant, q, dq, M, cq, g, work):
+    """:func:`plant_terms` of the two-link arm (eq. 68)."""
+    two_link_terms(plant.par, q, dq, M, cq, g)
+
+
+@inline_kernel
+def user_terms(plant, q, dq, M, cq, g, work):
+    """:func:`plant_terms` of a PLANT_USER: its terms function."""
+    plant.terms(plant.par, q, dq, M, cq, g, work)
+
+
+#: :func:`plant_forward` by form (see the module's docstring): "general" is the path of every
+#: model without a closed form, the plant's own forward dynamics or its terms and a Cholesky solve
+FORWARD_FORMS = {"two_link": two_link_forward_of, "own_forward": own_forward, "general": _forward_general}
+#: :func:`plant_terms` by form; "general" is the run-time choice itself
+TERMS_FORMS = {"two_link": two_link_terms_of, "user": user_terms, "general": plant_terms}
+
+
+def forward_form(plant: PlantData) -> str:
+    """The :data:`FORWARD_FORMS` key of ``plant``'s forward dynamics (the branch of
+    :func:`plant_forward` it takes)."""
+    if plant.kind == PLANT_TWO_LINK:
+        return "two_link"
+    return "own_forward" if plant.has_forward else "general"
+
+
+def terms_form(plant: PlantData) -> str:
+    """The :data:`TERMS_FORMS` key of ``plant``'s terms (the branch of :func:`plant_terms` it takes)."""
+    if plant.kind == PLANT_TWO_LINK:
+        return "two_link"
+    return "user" if plant.kind == PLANT_USER else "general"
 
 
 @jit

@@ -10,9 +10,11 @@ definite), the right-hand side the generated steps (:mod:`._stages`) call per st
 
 from __future__ import annotations
 
-from .._jit import inline_kernel
+import functools
+
+from .._jit import bound_kernel, inline_kernel, inlined
 from .._kinds import SIGNAL_ZERO
-from ..plants._dispatch import plant_forward
+from ..plants._dispatch import FORWARD_FORMS, plant_forward
 from ..signals import signal_eval
 from ._block_reference import signal_c
 from ._system import STATE
@@ -64,6 +66,17 @@ def stage_slopes(sys_, t, xs, tau_in, lag, k_out, ws):
     if xs.shape[0] > ST.tau_a:
         return slopes_torque_loop(sys_, t, xs, tau_in, lag, k_out, ws)
     return slopes_ideal(sys_, t, xs, tau_in, lag, k_out, ws)
+
+
+@functools.lru_cache(maxsize=None)
+def slopes_of_form(forward: str) -> tuple:
+    """(:func:`slopes_ideal`, :func:`slopes_torque_loop`) over the plant's forward dynamics of one
+    form (``plants._dispatch.FORWARD_FORMS``, ``forward_form``) only, for a loop compiled per
+    form: the same statements as the branch of ``plant_forward`` the plant takes."""
+    accel_form = bound_kernel(accel.py_func, f"accel_{forward}", f"{accel.py_func.__doc__} ({forward})",
+                              compile_with=inlined, plant_forward=FORWARD_FORMS[forward])
+    return tuple(bound_kernel(fn.py_func, f"{fn.py_func.__name__}_{forward}", f"{fn.py_func.__doc__} ({forward})",
+                              compile_with=inlined, accel=accel_form) for fn in (slopes_ideal, slopes_torque_loop))
 
 
 def disturbance_c(c) -> str:

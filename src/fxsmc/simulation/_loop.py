@@ -31,6 +31,7 @@ dense output on a uniform grid.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numba
@@ -40,10 +41,12 @@ from .._jit import bound_kernel, inline_kernel, inlined, kernel
 from .._kinds import (INTEGRATOR_EULER, INTEGRATOR_RK4, STATUS_LIMIT, STATUS_MAX_STEPS, STATUS_NONFINITE, STATUS_OK,
                       STATUS_SINGULAR)
 from ..metrics import control_update, metrics_update
+from ..plants._dispatch import forward_form
 from ..plugins import IN, OUT
 from ._block_actuator import delay_and_noise
+from ._block_law import law_form, law_of_form
 from ._block_sensor import read
-from ._block_stage import stage_slopes
+from ._block_stage import slopes_of_form, stage_slopes
 from ._stages import explicit_step
 from ._system import HELD, RECORD, STATE
 from .blocks import STAGE_SLOPES, STAGE_SLOPES_TORQUE_LOOP, control_instant
@@ -245,16 +248,57 @@ def run_fixed_torque_loop(sys_, cfg, k_begin, k_end, n_steps, x, ws, acc, out):
 
 _LOOPS = {(False, INTEGRATOR_RK4): run_fixed_rk4, (False, INTEGRATOR_EULER): run_fixed_euler,
           (True, INTEGRATOR_RK4): run_fixed_rk4_torque_loop, (True, INTEGRATOR_EULER): run_fixed_euler_torque_loop}
+_VARIANTS = {INTEGRATOR_RK4: "rk4", INTEGRATOR_EULER: "euler"}
 
 
-def fixed_step_loop(rows: int, integrator: int | None = None):
+def loop_forms(system) -> tuple[str, str]:
+    """The forms of a run's :class:`~._system.System` that its loop is compiled for: the true
+    plant's forward dynamics (``plants._dispatch.forward_form``) and the law block's
+    (``_block_law.law_form``: split, or the whole law over the model's terms of its form)."""
+    return forward_form(system.plant), law_form(system.law, system.model)
+
+
+@functools.lru_cache(maxsize=None)
+def _instant_of_law(law: str):
+    """:data:`_instant` (the control instant of the declaration) with its law block of the form
+    ``law`` (``_block_law.law_of_form``)."""
+    return bound_kernel(_instant.py_func, f"control_instant_{law}", f"The control instant, the law of form {law!r}",
+                        compile_with=inlined, block_law=law_of_form(law))
+
+
+@functools.lru_cache(maxsize=None)
+def _loop_of_forms(torque_loop: bool, integrator: int, forward: str, law: str):
+    """:func:`_fixed_step_loop` of one integrator and state layout over one plant and law form:
+    its step's stages call the plant's forward dynamics of that form only, its control instant
+    the law of that form only. Made on first use: own qualified name, own disk cache."""
+    slopes = slopes_of_form(forward)[1 if torque_loop else 0]
+    rows = STATE.size if torque_loop else 2
+    variant = _VARIANTS[integrator] + ("_torque_loop" if torque_loop else "")
+    if integrator == INTEGRATOR_RK4:
+        step = explicit_step(f"_step_{variant}", RK4_C, RK4_A, RK4_B, RK4_B_DENOMINATOR, rows=rows, slopes=slopes,
+                             inline=not torque_loop)
+    else:
+        step = _semi_implicit_euler(slopes, rows, inline=not torque_loop)
+    what = f"{variant} over the plant's forward dynamics {forward!r} and the law {law!r}"
+    return bound_kernel(_fixed_step_loop, f"run_fixed_{variant}__{forward}__{law}",
+                        f"{_fixed_step_loop.__doc__.splitlines()[0]} ({what}).", step=step, _instant=_instant_of_law(law))
+
+
+def fixed_step_loop(rows: int, integrator: int | None = None, forms: tuple[str, str] | None = None):
     """The compiled fixed-step loop for a state of ``rows`` rows (:data:`._system.STATE`) and the
     integrator code ``integrator`` (``_kinds``; None: the one that takes it from the Config at run
-    time, which compiles both)."""
+    time, which compiles both). ``forms`` (:func:`loop_forms` of the run's System; needs the
+    integrator): the loop compiled for those forms only, which is what a first run then compiles
+    (docs/performance.md, "Compile time (round 5)"); None: the loop of every plant and law, their
+    choice made at run time."""
     torque_loop = rows > ST.tau_a
     if integrator is None:
+        if forms is not None:
+            raise ValueError("a loop compiled for a run's forms needs its integrator")
         return run_fixed_torque_loop if torque_loop else run_fixed
-    return _LOOPS[torque_loop, integrator]
+    if forms is None:
+        return _LOOPS[torque_loop, integrator]
+    return _loop_of_forms(torque_loop, integrator, *forms)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -209,7 +209,8 @@ def simulate(
         chunks = 40 if progress else 1
         bounds = np.linspace(0, n_samples, chunks + 1).astype(np.int64)
         code, done = STATUS_OK, 0
-        loop = _loop.fixed_step_loop(x.shape[0], cfg.integrator)  # compiles this integrator only
+        # the loop of this integrator over this plant's and law's forms: compiles nothing else
+        loop = _loop.fixed_step_loop(x.shape[0], cfg.integrator, _loop.loop_forms(system))
         for a, b in zip(bounds[:-1], bounds[1:]):
             code, done = loop(system, cfg, int(a), int(b), n_steps, x, ws, acc, out)
             if progress:
