@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from fxsmc._kinds import INTEGRATOR_RK4
 from fxsmc import FCFSMC, ParameterError, SimulationDiverged, TwoLinkArm, UserPlant, paper_reference, simulate
 from fxsmc.plants.two_link_kernel import two_link_terms
 from fxsmc.plugins import STATUS_LAW_FAILED, law_kernel, plant_kernel
@@ -26,13 +27,14 @@ def super_twisting():
 
 def test_super_twisting_example_settles_in_the_compiled_loop(super_twisting):
     simulate(TwoLinkArm.paper_true(), FCFSMC(), q0=[1.0, 1.5], t_final=0.01, dt=1e-4)
-    compiled = len(_loop.run_fixed_rk4.signatures)
+    loop = _loop.fixed_step_loop(2, INTEGRATOR_RK4, ("two_link", "two_link"))  # the paper arm's loop
+    compiled = len(loop.signatures)
     r = simulate(TwoLinkArm.paper_true(), super_twisting(), paper_reference(), q0=[1.0, 1.5], t_final=4.0, dt=1e-4,
                  settling_threshold=1e-3, keep_every=100)
     assert r.status == "ok"
     assert all(t is not None and t < 3.0 for t in r.metrics.settling_time)
     assert np.all(np.abs(r.e[-1]) < 1e-5)
-    assert len(_loop.run_fixed_rk4.signatures) == compiled == 1  # no recompile for a new law
+    assert len(loop.signatures) == compiled == 1  # no recompile for a new law
 
 
 def test_the_law_state_persists_between_calls_and_resets(super_twisting):

@@ -9,6 +9,7 @@ full trajectories only for the runs named in ``keep``.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 import warnings
@@ -102,7 +103,7 @@ def _fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, di
                                      np.zeros((1, records.shape[2])))
 
 
-#: the fixed-step loop a copy of :func:`_fixed_batch_body` runs (bound per copy: _FIXED_BATCH)
+#: the fixed-step loop a copy of :func:`_fixed_batch_body` runs (bound per copy: _fixed_batch_kernel)
 _LOOP = _loop.run_fixed
 
 
@@ -113,18 +114,17 @@ def _fixed_batch_body(plant, model, law, states, plant_pars, reference, dist_kin
                  x0, accs, records, codes, done, first, model_work, plant_work, _LOOP)
 
 
-def _fixed_batch_kernel(torque_loop: bool, integrator: int):
+# one batch kernel per integrator, state layout and forms of the plant and law (_loop.loop_forms),
+# each calling the loop of those only, the one simulate picks: a single run and a batch of the
+# same scenario share one compiled loop; a batch kernel calling run_fixed, which takes the
+# integrator from the Config, also compiled Euler's loop for an RK4 batch and linked both
+@functools.lru_cache(maxsize=None)
+def _fixed_batch_kernel(torque_loop: bool, integrator: int, forms: tuple[str, str]):
     variant = f"{'rk4' if integrator == INTEGRATOR_RK4 else 'euler'}{'_torque_loop' if torque_loop else ''}"
-    return bound_kernel(_fixed_batch_body, f"_run_fixed_batch_{variant}", f":func:`_fixed_batch` of runs of {variant}.",
+    return bound_kernel(_fixed_batch_body, f"_run_fixed_batch_{variant}__{'__'.join(forms)}",
+                        f":func:`_fixed_batch` of runs of {variant} over the forms {forms}.",
                         compile_with=lambda f: jit(f, parallel=True, nogil=True),
-                        _LOOP=_loop.fixed_step_loop(STATE.size if torque_loop else 2, integrator))
-
-
-# one batch kernel per integrator and state layout, each calling its loop only (as simulate picks
-# its loop): a batch kernel calling run_fixed, which takes the integrator from the Config, also
-# compiled Euler's loop for an RK4 batch and linked both
-_FIXED_BATCH = {(torque_loop, integrator): _fixed_batch_kernel(torque_loop, integrator)
-                for torque_loop in (False, True) for integrator in (INTEGRATOR_RK4, INTEGRATOR_EULER)}
+                        _LOOP=_loop.fixed_step_loop(STATE.size if torque_loop else 2, integrator, forms))
 
 
 @jit(parallel=True, nogil=True)
@@ -352,7 +352,8 @@ def simulate_batch(
             elif adaptive:
                 _run_dopri5_batch(*args, counters[a:b], controller.model.workspace_size(), plant.workspace_size())
             else:
-                fixed = _FIXED_BATCH[x0.shape[1] > STATE.index.tau_a, prep.cfg.integrator]
+                fixed = _fixed_batch_kernel(x0.shape[1] > STATE.index.tau_a, prep.cfg.integrator,
+                                            _loop.loop_forms(system))
                 fixed(*args, controller.model.workspace_size(), plant.workspace_size())
             if progress:
                 progress(b / runs)
