@@ -4,6 +4,11 @@ Each function exists twice over one implementation: a scalar kernel compiled wit
 (``_s_p`` and friends, called from the compiled controllers) and a public NumPy-facing form
 (``s_p``) that validates its parameters once and maps the same kernel over an array.
 
+The scalar kernels are inlined into their callers by the package's inlining rule
+(:func:`fxsmc._jit.inline_kernel`: into the kernel being compiled, not into each other), so a
+law that inlines the surface functions copies each one's IR once, not once per level of nesting
+(a first FCFSMC law compile about a third shorter).
+
 All kernels are exact at ``x = 0``: they branch on the sign instead of evaluating
 ``0 ** negative``, so no NaN or inf appears for any finite input.
 
@@ -24,6 +29,7 @@ from llvmlite import ir
 from numba import njit, types, vectorize
 from numba.core.extending import intrinsic
 
+from ._jit import inline_kernel
 from ._validation import ParameterError, check_greater, check_half_open, check_open_interval
 
 # ---------------------------------------------------------------------------------------------
@@ -50,7 +56,7 @@ def _sqrt(typingctx, x):
     return types.float64(types.float64), codegen
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _sgn(x):
     if x > 0.0:
         return 1.0
@@ -59,7 +65,7 @@ def _sgn(x):
     return 0.0
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _pow(ax, a):
     """ax**a for ax > 0, with square-root paths for the half-integer exponents of Table 1
     (p = 0.5 and q = 1.5 give |x|^0.5, |x|^-0.5 and |x|^1.5): a square root costs a quarter
@@ -73,7 +79,7 @@ def _pow(ax, a):
     return ax**a
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _abs_pow(x, a):
     """|x|**a, defined as 0 at x = 0 for every a (the limit for a > 0, and the paper's convention
     for the slopes p|x|^(p-1) etc. that are only evaluated away from 0)."""
@@ -83,7 +89,7 @@ def _abs_pow(x, a):
     return _pow(ax, a)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _sig(x, a):
     """sig^a(x) = |x|^a sgn(x), eq. (1)."""
     return _sgn(x) * _abs_pow(x, a)
@@ -98,7 +104,7 @@ def _sp_coefficients(p, delta):
     return l1, l2, l3
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _s_p_l(x, p, delta, l1, l2, l3):
     """s^p(x) of eq. (15) with precomputed l1, l2, l3 of eq. (16)."""
     ax = abs(x)
@@ -107,7 +113,7 @@ def _s_p_l(x, p, delta, l1, l2, l3):
     return l1 * x + l2 * x * ax + l3 * x * x * x
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _f_p_l(x, p, delta, l1, l2, l3):
     """f^p(x) = s^p'(x) of eq. (17) with precomputed coefficients."""
     ax = abs(x)
@@ -116,7 +122,7 @@ def _f_p_l(x, p, delta, l1, l2, l3):
     return l1 + 2.0 * l2 * ax + 3.0 * l3 * x * x
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _g_p_l(x, p, delta, l1, l2, l3):
     """g^p(x) = s^p''(x) of eq. (18) with precomputed coefficients."""
     ax = abs(x)
@@ -143,13 +149,13 @@ def _g_p(x, p, delta):
     return _g_p_l(x, p, delta, l1, l2, l3)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _h_q(x, q):
     """h^q(x) = q|x|^(q-1), eq. (20)."""
     return q * _abs_pow(x, q - 1.0)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _fixed_tsm(x, p, delta1):
     """s1^p(x) of eq. (26) (Su et al.): sig^p outside, the chord delta1^(p-1) x inside."""
     ax = abs(x)
@@ -158,7 +164,7 @@ def _fixed_tsm(x, p, delta1):
     return delta1 ** (p - 1.0) * x
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _fixed_tsm_slope(x, p, delta1):
     """d s1^p/dx: p|x|^(p-1) outside, delta1^(p-1) inside. It jumps by 1/p at |x| = delta1
     (paper-notes item 5); this jump is what makes the Fixed TSMC torque jump."""
@@ -168,7 +174,7 @@ def _fixed_tsm_slope(x, p, delta1):
     return delta1 ** (p - 1.0)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _sfsm_coefficients(delta2):
     """A and B of the corrected eq. (28) (paper-notes item 1)."""
     ld = math.log(delta2)
@@ -176,7 +182,7 @@ def _sfsm_coefficients(delta2):
     return (-1.0 - ld) / den, delta2 ** (-2.0 * delta2) / den
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _sfsm(x, delta2):
     """s2(x) of eq. (28), corrected: A sig^(2-d2)(x) + B x d2^|x| inside |x| < d2.
 
@@ -190,7 +196,7 @@ def _sfsm(x, delta2):
     return a * _sgn(x) * _abs_pow(x, 2.0 - delta2) + b * x * delta2**ax
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _sfsm_slope(x, delta2):
     """d s2/dx of the corrected eq. (28)."""
     ax = abs(x)
@@ -200,7 +206,7 @@ def _sfsm_slope(x, delta2):
     return a * (2.0 - delta2) * _abs_pow(x, 1.0 - delta2) + b * delta2**ax * (1.0 + ax * math.log(delta2))
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _sfsm_printed(x, delta2):
     """s2(x) of eq. (28) exactly as printed (without the factor x): kept to show the defect."""
     ax = abs(x)
