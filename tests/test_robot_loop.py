@@ -125,3 +125,34 @@ def test_the_loop_of_a_robots_forms_is_the_loop_of_every_plant_bit_for_bit(law, 
     for name in ("q", "dq", "s", "tau"):
         block = RECORD.names.index(name)
         assert np.array_equal(getattr(r, name), rec[:, 1 + block * 7:1 + (block + 1) * 7]), name
+
+
+FIRST_RUN = """from numba.core import event
+compiled = []
+class L(event.Listener):
+    def on_start(self, e): compiled.append(e.data['dispatcher'].py_func.__qualname__)
+    def on_end(self, e): pass
+from fxsmc import FCFSMC, constant_reference, simulate
+from fxsmc.plants.robot import RobotArm
+arm = RobotArm.example('panda')
+with event.install_listener('numba:compile', L()):
+    simulate(arm, FCFSMC(model=arm.nominal(), m1=0.9, m2=1.1), constant_reference([0.1] * 7), q0=[0.0] * 7,
+             t_final=1e-3, dt=1e-4)
+print(*compiled)
+"""
+
+
+@pytest.mark.slow
+def test_a_first_panda_run_compiles_the_loop_of_its_forms_only(tmp_path):
+    """With an empty cache, the Panda's first run compiles the loop of its own ABA and the split
+    law, not the general forward dynamics (terms and Cholesky) nor the loop of every plant and
+    law, which holds the two-link arm's closed form at each RK4 stage."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    compiled = subprocess.run([sys.executable, "-c", FIRST_RUN], env=env, check=True, capture_output=True,
+                              text=True).stdout.split()
+    assert "run_fixed_rk4__own_forward__split" in compiled and "fixed_time_smc_begin" in compiled
+    assert not {"_forward_general", "run_fixed_rk4", "run_fixed", "fixed_time_smc_law"} & set(compiled), compiled
