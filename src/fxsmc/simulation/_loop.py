@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 
 import numba
 from numba import njit
@@ -258,6 +259,11 @@ def loop_forms(system) -> tuple[str, str]:
     return forward_form(system.plant), law_form(system.law, system.model)
 
 
+#: threads of one process (experiments._common.run_all) make each loop of forms once: two
+#: dispatchers of one loop would each compile it
+_FORMS_LOCK = threading.Lock()
+
+
 @functools.lru_cache(maxsize=None)
 def _instant_of_law(law: str):
     """:data:`_instant` (the control instant of the declaration) with its law block of the form
@@ -298,7 +304,8 @@ def fixed_step_loop(rows: int, integrator: int | None = None, forms: tuple[str, 
         return run_fixed_torque_loop if torque_loop else run_fixed
     if forms is None:
         return _LOOPS[torque_loop, integrator]
-    return _loop_of_forms(torque_loop, integrator, *forms)
+    with _FORMS_LOCK:
+        return _loop_of_forms(torque_loop, integrator, *forms)
 
 
 # ----------------------------------------------------------------------------------------------
