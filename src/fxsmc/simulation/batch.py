@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import math
+import threading
 import time
 import warnings
 from collections.abc import Callable, Sequence
@@ -112,6 +113,9 @@ def _fixed_batch_body(plant, model, law, states, plant_pars, reference, dist_kin
     """:func:`_fixed_batch` with the loop ``_LOOP`` of its copy."""
     _fixed_batch(plant, model, law, states, plant_pars, reference, dist_kind, dist_pars, tau_max, cfg, cfg_kept, kept,
                  x0, accs, records, codes, done, first, model_work, plant_work, _LOOP)
+
+
+_BATCH_KERNEL_LOCK = threading.Lock()
 
 
 # one batch kernel per integrator, state layout and forms of the plant and law (_loop.loop_forms),
@@ -352,8 +356,9 @@ def simulate_batch(
             elif adaptive:
                 _run_dopri5_batch(*args, counters[a:b], controller.model.workspace_size(), plant.workspace_size())
             else:
-                fixed = _fixed_batch_kernel(x0.shape[1] > STATE.index.tau_a, prep.cfg.integrator,
-                                            _loop.loop_forms(system))
+                with _BATCH_KERNEL_LOCK:  # made once per process, whatever the threads
+                    fixed = _fixed_batch_kernel(x0.shape[1] > STATE.index.tau_a, prep.cfg.integrator,
+                                                _loop.loop_forms(system))
                 fixed(*args, controller.model.workspace_size(), plant.workspace_size())
             if progress:
                 progress(b / runs)
