@@ -11,6 +11,18 @@ Everything about a run that is not a type is runtime data (the NamedTuples of
 compiles once (and is cached on disk across processes); a sweep over gains, models, laws or
 initial states never recompiles.
 
+Compiled per form
+-----------------
+The loop of every plant and law (``run_fixed_rk4`` and the others below, ``run_fixed``) chooses
+the plant's forward dynamics and the law's form at run time, so it holds all of them: the
+two-link arm's closed form at each RK4 stage, the general path of a robot or a user's plant, the
+split law and the whole one. ``simulate`` and the generic batch run the loop compiled for the
+forms of their run instead (:func:`loop_forms`, :func:`fixed_step_loop`): the same body
+(``_jit.bound_kernel``) with the step's stages bound to the plant's form and the control
+instant's law block to the law's, so it holds the statements of the branches that run takes,
+no other, and computes the same bits. A first run compiles one loop of its forms; another plant
+family or law form compiles another, once, each with its own disk cache.
+
 The state is ``x`` of shape (2, n): x[0] = q, x[1] = q̇; with a torque loop of finite bandwidth
 (:class:`~.actuator.Actuator`) a third row holds its output τ_a, integrated with q and q̇.
 
