@@ -280,6 +280,7 @@ _FORMS_LOCK = threading.Lock()
 def _instant_of_law(law: str):
     """:data:`_instant` (the control instant of the declaration) with its law block of the form
     ``law`` (``_block_law.law_of_form``)."""
+    # the generated instant calls each block by the name block_<its name> (.blocks._sequence_source)
     return bound_kernel(_instant.py_func, f"control_instant_{law}", f"The control instant, the law of form {law!r}",
                         compile_with=inlined, block_law=law_of_form(law))
 
