@@ -194,7 +194,9 @@ def bound_kernel(fn, name: str, doc: str, compile_with=None, **bindings):
     several kernels that differ in the kernels it calls (the fixed-step loop and its integrator's
     step), each a global of its copy, so that a call to it is compiled like a call to any global
     kernel (inlined if that one is inlined) and nothing compiles that a kernel does not call.
-    Its own qualified name keeps its disk cache apart from the other copies'."""
+    Its own qualified name keeps its disk cache apart from the other copies'. With
+    ``compile_with=inlined`` the copy is an inlined kernel (a block's form for one plant or law:
+    ``simulation._loop.fixed_step_loop``), compiled into, and cached with, the kernel that calls it."""
     copy = FunctionType(fn.__code__, _BoundGlobals(fn.__globals__, bindings), name, fn.__defaults__, fn.__closure__)
     copy.__qualname__ = name
     copy.__module__ = fn.__module__
