@@ -180,7 +180,8 @@ class _BoundGlobals(dict):
     its module's globals when it is used (so a module global replaced later is still seen)."""
 
     def __init__(self, module_globals: dict, bindings: dict):
-        super().__init__(bindings, __name__=module_globals["__name__"], __builtins__=module_globals["__builtins__"])
+        # a generated function's globals (exec's scope) have no __name__
+        super().__init__(bindings, __name__=module_globals.get("__name__"), __builtins__=module_globals["__builtins__"])
         self.module_globals = module_globals
 
     def __missing__(self, name):
@@ -193,7 +194,9 @@ def bound_kernel(fn, name: str, doc: str, compile_with=None, **bindings):
     several kernels that differ in the kernels it calls (the fixed-step loop and its integrator's
     step), each a global of its copy, so that a call to it is compiled like a call to any global
     kernel (inlined if that one is inlined) and nothing compiles that a kernel does not call.
-    Its own qualified name keeps its disk cache apart from the other copies'."""
+    Its own qualified name keeps its disk cache apart from the other copies'. With
+    ``compile_with=inlined`` the copy is an inlined kernel (a block's form for one plant or law:
+    ``simulation._loop.fixed_step_loop``), compiled into, and cached with, the kernel that calls it."""
     copy = FunctionType(fn.__code__, _BoundGlobals(fn.__globals__, bindings), name, fn.__defaults__, fn.__closure__)
     copy.__qualname__ = name
     copy.__module__ = fn.__module__
