@@ -24,15 +24,17 @@ def starts(runs, seed=3):
 
 
 def test_lane_kernels_equal_the_scalar_straight_line_kernels(panda):
-    """The lane printer and the scalar printer of the same graphs: ABA and the terms agree to a few
-    ulps (libm's sin/cos against the lanes' sincos), the pivot flag stays set on a regular arm."""
+    """The lane printer and the scalar printer of the same graphs: ABA (its model-only values from
+    its setup kernel), the terms and RNEA agree to a few ulps (libm's sin/cos against the lanes'
+    sincos), the pivot flag stays set on a regular arm."""
     from fxsmc.plants.straight_kernels import straight_kernels
     from fxsmc.plants.straight_lanes import FORWARD_TABLE, LANES, TERMS_TABLE, lane_kernels, table_rows
 
     robot = panda[0]
     par, n = robot.params(), robot.n
     lanes, scalar = lane_kernels(par), straight_kernels(par)
-    ft = dict(zip(FORWARD_TABLE.names, table_rows("forward", par.size, n)))
+    ft = dict(zip(FORWARD_TABLE.names, table_rows("forward", par.size, n, lanes.pre("forward"))))
+    assert 0 < lanes.pre("forward") < ft["pre"]
     tt = dict(zip(TERMS_TABLE.names, table_rows("terms", par.size, n)))
     q, dq = starts(LANES, seed=5)
     f = np.random.default_rng(6).uniform(-20, 20, (LANES, n))
@@ -41,9 +43,14 @@ def test_lane_kernels_equal_the_scalar_straight_line_kernels(panda):
         Z[:par.size] = par[:, None]
         Z[rows["q"]:rows["q"] + n], Z[rows["dq"]:rows["dq"] + n] = q.T, dq.T
     Zf[ft["f"]:ft["f"] + n], Zf[ft["ok"]] = f.T, 1.0
+    ddqs = np.random.default_rng(7).uniform(-5, 5, (LANES, n))
+    Zt[tt["ddq"]:tt["ddq"] + n] = ddqs.T
+    lanes.module.forward_setup(Zf.reshape(-1))
     lanes.module.forward(Zf.reshape(-1))
     lanes.module.terms(Zt.reshape(-1))
+    lanes.module.inverse(Zt.reshape(-1))
     ddq, M, cq, g, work = np.zeros(n), np.zeros((n, n)), np.zeros(n), np.zeros(n), np.zeros(1)
+    tau = np.zeros(n)
     for l in range(LANES):
         assert scalar.forward(par, q[l], dq[l], f[l], ddq, work)
         np.testing.assert_allclose(Zf[ft["ddq"]:ft["ddq"] + n, l], ddq, rtol=1e-12, atol=1e-12)
@@ -51,6 +58,8 @@ def test_lane_kernels_equal_the_scalar_straight_line_kernels(panda):
         np.testing.assert_allclose(Zt[tt["M"]:tt["M"] + n * n, l], M.ravel(), rtol=1e-13, atol=1e-14)
         np.testing.assert_allclose(Zt[tt["cq"]:tt["cq"] + n, l], cq, rtol=1e-12, atol=1e-13)
         np.testing.assert_allclose(Zt[tt["g"]:tt["g"] + n, l], g, rtol=1e-13, atol=1e-13)
+        scalar.inverse(par, q[l], dq[l], ddqs[l], tau, work)
+        np.testing.assert_allclose(Zt[tt["tau"]:tt["tau"] + n, l], tau, rtol=1e-12, atol=1e-12)
     assert np.all(Zf[ft["ok"]] == 1.0)
 
 
@@ -124,3 +133,94 @@ def test_robot_lane_fall_backs_name_their_reason(panda):
                        fast=True)
     with pytest.raises(ParameterError, match="the sensor is not exact"):
         simulate_batch(robot, law, ref, q0s=q0s, t_final=0.002, dt=1e-4, sensor=Sensor(encoder_bits=16), fast=True)
+
+
+@pytest.mark.parametrize("a", [1.2, 1.01, 1.5, 2.5, 3.0, 0.5, 0.7, -0.5])
+def test_lane_pow_is_within_an_ulp_of_libm(a):
+    """The robot lanes' vectorisable |x|^a (simulation._lane_math.lane_pow) against libm's pow over
+    what the reaching term -K0 sig^r(s) can see: |s| from the subnormals to the overflow threshold,
+    both signs, and the special values (0, inf, NaN) exactly libm's."""
+    from numba import njit
+
+    from fxsmc.functions import _sig
+    from fxsmc.simulation._lane_math import lane_pow, lane_sig
+
+    @njit(error_model="numpy")
+    def both(x, a, out, sig, ref_sig):
+        for i in range(x.size):
+            out[i] = lane_pow(abs(x[i]), a)
+            sig[i] = lane_sig(x[i], a)
+            ref_sig[i] = _sig(x[i], a)
+
+    rng = np.random.default_rng(7)
+    mag = np.concatenate([10.0 ** rng.uniform(-320, 308.2, 40000), rng.uniform(0.0, 3.0, 20000),
+                          [5e-324, 1e-310, 2.2250738585072014e-308, 1.0, 2.0, 0.5, 1.7976931348623157e308]])
+    x = np.concatenate([mag, -mag, [0.0, -0.0, np.inf, -np.inf, np.nan]])
+    out, sig, ref_sig = np.empty_like(x), np.empty_like(x), np.empty_like(x)
+    both(x, a, out, sig, ref_sig)
+    with np.errstate(all="ignore"):
+        ref = np.power(np.abs(x), a)
+    nonzero = np.isfinite(ref) & (ref > 0.0)
+    assert nonzero.sum() > 50000  # the comparison covers results from subnormal to huge
+    ulps = np.abs(out[nonzero] - ref[nonzero]) / np.spacing(ref[nonzero])
+    assert ulps.max() <= 1.0
+    special = ~nonzero  # 0, underflow to 0, overflow to inf, inf, NaN: exactly libm's
+    assert np.array_equal(out[special], ref[special], equal_nan=True)
+    # sig^a: the sign of x, 0 at x = 0 (functions._sig's convention), within two ulps of
+    # functions._sig (whose square-root paths at a = 0.5, 1.5 are within an ulp themselves)
+    finite = np.isfinite(ref_sig) & (ref_sig != 0.0)
+    assert np.array_equal(np.sign(sig[finite]), np.sign(x[finite]))
+    assert np.max(np.abs(sig[finite] - ref_sig[finite]) / np.spacing(np.abs(ref_sig[finite]))) <= 2.0
+    assert sig[x.size - 5] == 0.0 and sig[x.size - 4] == 0.0
+
+
+@pytest.mark.parametrize("m0", ["nominal", "scalar"])
+def test_robot_lane_law_equals_the_whole_law(panda, m0):
+    """The robot lanes' law block (simulation._lane_law.robot_law) on 8 lanes of states against the
+    law's own whole kernel (controllers.fcfsmc, M0 formed by CRBA) lane by lane: with the full
+    nominal model the lanes take τ0 + τ1 from one RNEA at q̈_d - v (M0 not formed), with eq.
+    (41)'s scalar M0 from the terms kernel; both to 1e-12 of the torque."""
+    import warnings
+
+    from numba import njit
+    from numba.core.errors import NumbaExperimentalFeatureWarning
+
+    from fxsmc.plants.straight_lanes import LANES, TERMS_TABLE, lane_kernels, table_rows
+    from fxsmc.simulation._lane_law import LAW_BLOCKS, robot_law
+    from fxsmc.simulation._lane_tables import RobotLanes, law_scalars
+
+    robot, law, _ = panda
+    law = dataclasses.replace(law, M0=m0)
+    n, nominal = robot.n, law.model.params()
+    lp = law_scalars(law)
+    gains = law.gain_values()
+    G = np.ascontiguousarray(np.stack([np.broadcast_to(np.asarray(gains[k], dtype=float), (n,)) for k in
+                                       ("K0", "K1", "K2")]))
+    kernels = lane_kernels(nominal)
+    tt = table_rows("terms", nominal.size, n)
+    rows = dict(zip(TERMS_TABLE.names, tt))
+    q, dq = starts(LANES, seed=11)
+    rng = np.random.default_rng(12)
+    ref = np.stack([q[0] + rng.uniform(-0.2, 0.2, n), rng.uniform(-1, 1, n), rng.uniform(-3, 3, n)])
+    Zt = np.zeros((rows["size"], LANES))
+    Zt[:nominal.size] = nominal[:, None]
+    Zt[rows["q"]:rows["q"] + n], Zt[rows["dq"]:rows["dq"] + n] = q.T, dq.T
+    X = np.concatenate([q.T, dq.T]).reshape(-1)
+    CMD = np.zeros(n * LANES)
+    ctx = RobotLanes(X, Zt.reshape(-1), tt, kernels.law_kernel(m0 == "scalar"), ref, 0, np.zeros(1), lp, G,
+                     lp.M0_scalar, lp.half > 0.0, lp.fcfsm > 0.0, np.zeros(LAW_BLOCKS * n * LANES), np.zeros(4 * LANES),
+                     CMD, np.zeros(n * LANES), np.zeros(n * LANES), np.full(n, np.inf), np.zeros(LANES))
+
+    @njit
+    def block(ctx):
+        return robot_law(ctx, 0, 0, 0.0)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
+        assert block(ctx) == 0
+    rt = law.realtime()
+    tau = CMD.reshape(n, LANES)
+    for l in range(LANES):
+        whole = rt(0.0, q[l], dq[l], ref[0], ref[1], ref[2])
+        assert np.abs(whole).max() > 1.0  # the law acts
+        assert np.max(np.abs(tau[:, l] - whole)) < 1e-12 * np.abs(whole).max()

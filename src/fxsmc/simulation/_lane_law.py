@@ -16,7 +16,7 @@ from ..controllers.fcfsmc import boundary_layer_torque, robust_gain, surface_ter
 from ..functions import _sig
 from ..plants.straight_lanes import TT
 from ..plants.two_link_kernel import two_link_scalars
-from ._lane_math import lane_kernel, sincos
+from ._lane_math import lane_kernel, lane_sig, sincos
 from ._lane_tables import AT, LANES
 
 
@@ -87,48 +87,88 @@ def _torque(nom, lp, G, q1, q2, w1, w2, ddqd1, ddqd2, s1, v1, s2_, v2):
     return (t01 + t11 + boundary_layer_torque(s1, denom, u), t02 + t12 + boundary_layer_torque(s2_, denom, u))
 
 
-#: rows of the law's lane table, per joint: s, (K1 F^p + K2 H^q) ė, τ0, τ1
+#: rows of the law's lane table, per joint: s, (K1 F^p + K2 H^q) ė, τ0, τ1 (with the full nominal
+#: model τ0 + τ1 less -K0 sig^r(s) in the rows τ0, τ1 = -K0 sig^r(s): see :func:`_robot_torque`)
 LAW_S, LAW_V, LAW_T0, LAW_T1 = 0, 1, 2, 3
 LAW_BLOCKS = 4
 
 
 @lane_kernel
-def _robot_law(half, fcfsm, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc):
-    """τ of eqs. (30)-(35), (67) (or 70) of every lane into CMD, in the order of
-    controllers.fcfsmc.fixed_time_smc_law. ``half``: p = 0.5, q = 1.5 as literals (see the module
-    docstring); ``fcfsm``: the surface (25), else (27); ``acc`` scratch of 4 LANES."""
+def _robot_surfaces(half, fcfsm, lp, G, X, ref, LAW):
+    """s and (K1 F^p + K2 H^q) ė (eqs. 25/27 and the term of 32) of every joint and lane into the
+    rows S, V of LAW. ``half``: p = 0.5, q = 1.5 as literals (see the module docstring);
+    ``fcfsm``: the surface (25), else (27)."""
     L = LANES
     n = G.shape[1]
     p = 0.5 if half else lp.p
     qq = 1.5 if half else lp.q
-    delta, r, l1, l2, l3 = lp.delta, lp.r, lp.l1, lp.l2, lp.l3
-    tM, tcq, tg = tt[TT.M], tt[TT.cq], tt[TT.g]
-    S, V, T0, T1 = LAW_S * n, LAW_V * n, LAW_T0 * n, LAW_T1 * n
+    delta, l1, l2, l3 = lp.delta, lp.l1, lp.l2, lp.l3
+    S, V = LAW_S * n, LAW_V * n
     for i in range(n):
         qd, dqd = ref[0, i], ref[1, i]
-        k0, k1, k2 = G[0, i], G[1, i], G[2, i]
+        k1, k2 = G[1, i], G[2, i]
         for l in range(L):
             s, v = surface_terms(X[i * L + l] - qd, X[(n + i) * L + l] - dqd, fcfsm, p, qq, delta, l1, l2, l3, k1, k2)
             LAW[(S + i) * L + l] = s
             LAW[(V + i) * L + l] = v
-            LAW[(T0 + i) * L + l] = Zt[(tcq + i) * L + l] + Zt[(tg + i) * L + l]
-        for l in range(L):  # its own loop: sig^r is a pow call (r = 1.2 of Table 1), which LLVM does not vectorise
-            LAW[(T1 + i) * L + l] = -k0 * _sig(LAW[(S + i) * L + l], r)
-    # eqs. (31), (32): τ0 += M0 q̈_d, τ1 -= M0 v (controllers._common.matvec_add, M0 of apply_m0_reading);
-    # the lanes innermost (a vector of 8), each lane's sum over j in the generic order
+
+
+@lane_kernel
+def _robot_torque(lp, G, X, Zt, tt, kt, ref, LAW, CMD, m0s, acc):
+    """τ of eqs. (30)-(35), (67) (or 70) of every lane into CMD from the rows S, V of LAW, in the
+    order of controllers.fcfsmc.fixed_time_smc_law; ``acc`` scratch of 4 LANES.
+
+    The nominal model's terms (eq. 11) by the law's lane kernel ``kt`` on Zt (rows q, q̇
+    measured): with the full model it is one RNEA (straight_line.inverse_graph) at the
+    acceleration q̈_d - v, whose τ = M0 (q̈_d - v) + C0 q̇ + G0 (+ τ_f) is τ0 + τ1 of eqs. (31),
+    (32) less the reaching term, without forming M0 (CRBA) or the products M0 q̈_d, M0 v; the law
+    needs τ0 and τ1 only as their sum (eq. 34's norm and the command of eq. 30). With eq. (41)'s
+    scalar M0 it is the terms kernel (C0 q̇ + τ_f, G0) and the products with m0s I in the generic
+    order, as the generic loop forms them."""
+    L = LANES
+    n = G.shape[1]
+    r = lp.r
+    S, V, T0, T1 = LAW_S * n, LAW_V * n, LAW_T0 * n, LAW_T1 * n
+    # sig^r(s) of eq. (32) (r = 1.2 of Table 1) by lane_sig, which has no call: one loop over the
+    # rows of every joint as views (a non-negative index, no wrap-around select), whose run-time
+    # length lets LLVM vectorise it with run-time alias checks (a loop of 8 lanes is too short for
+    # them); then -K0 times it per joint
+    sig, s_rows = LAW[T1 * L:(T1 + n) * L], LAW[S * L:(S + n) * L]
+    for m in range(n * L):
+        sig[m] = lane_sig(s_rows[m], r)
     for i in range(n):
+        k0 = G[0, i]
         for l in range(L):
-            acc[l] = 0.0
-            acc[L + l] = 0.0
-        for j in range(n):
-            ddqd = ref[2, j]
+            LAW[(T1 + i) * L + l] = -k0 * LAW[(T1 + i) * L + l]
+    if m0s > 0.0:  # eq. (41): τ0 = C0 q̇ + G0 + m0s q̈_d, τ1 -= m0s v (controllers._common.matvec_add)
+        kt(Zt)
+        tcq, tg = tt[TT.cq], tt[TT.g]
+        for i in range(n):
             for l in range(L):
-                mij = (m0s if i == j else 0.0) if m0s > 0.0 else Zt[(tM + i * n + j) * L + l]
-                acc[l] += mij * ddqd
-                acc[L + l] += mij * LAW[(V + j) * L + l]
-        for l in range(L):
-            LAW[(T0 + i) * L + l] += 1.0 * acc[l]
-            LAW[(T1 + i) * L + l] += -1.0 * acc[L + l]
+                LAW[(T0 + i) * L + l] = Zt[(tcq + i) * L + l] + Zt[(tg + i) * L + l]
+        for i in range(n):
+            for l in range(L):
+                acc[l] = 0.0
+                acc[L + l] = 0.0
+            for j in range(n):
+                ddqd = ref[2, j]
+                mij = m0s if i == j else 0.0
+                for l in range(L):
+                    acc[l] += mij * ddqd
+                    acc[L + l] += mij * LAW[(V + j) * L + l]
+            for l in range(L):
+                LAW[(T0 + i) * L + l] += 1.0 * acc[l]
+                LAW[(T1 + i) * L + l] += -1.0 * acc[L + l]
+    else:  # the full model: τ0 + τ1 + K0 sig^r(s) = RNEA(q, q̇, q̈_d - v) into the rows τ0
+        tddq, ttau = tt[TT.ddq], tt[TT.tau]
+        for i in range(n):
+            ddqd = ref[2, i]
+            for l in range(L):
+                Zt[(tddq + i) * L + l] = ddqd - LAW[(V + i) * L + l]
+        kt(Zt)
+        for i in range(n):
+            for l in range(L):
+                LAW[(T0 + i) * L + l] = Zt[(ttau + i) * L + l]
     # ||q||, ||q̇||, ||τ0 + τ1||, ||s|| (controllers._common.norm, norm_sum), summed over i in order
     for l in range(4 * L):
         acc[l] = 0.0
@@ -181,19 +221,19 @@ def arm_law(ctx, k, j, t):
 
 @lane_kernel
 def robot_law(ctx, k, j, t):
-    """The block on the robot engine: the nominal model's M0, C0 q̇, G0 over the lanes (the
-    straight-line terms kernel on the measured rows of Zt), then the command into CMD; the
-    exponent case and the surface as compile-time choices (four loops, no test per lane)."""
-    ctx.kt(ctx.Zt)
-    lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc = (ctx.law, ctx.gains, ctx.X, ctx.Zt, ctx.tt, ctx.ref, ctx.LAW, ctx.CMD,
-                                                 ctx.m0s, ctx.acc)
+    """The block on the robot engine: the surfaces over the lanes with the exponent case and the
+    surface as compile-time choices (four loops, no test per lane), then the torque, its model
+    terms by the law's straight-line lane kernel ``ctx.kt`` on the measured rows of Zt
+    (:func:`_robot_torque`: one body for the four cases)."""
+    lp, G, X, ref, LAW = ctx.law, ctx.gains, ctx.X, ctx.ref, ctx.LAW
     if ctx.half:
         if ctx.fcfsm:
-            _robot_law(True, True, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
+            _robot_surfaces(True, True, lp, G, X, ref, LAW)
         else:
-            _robot_law(True, False, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
+            _robot_surfaces(True, False, lp, G, X, ref, LAW)
     elif ctx.fcfsm:
-        _robot_law(False, True, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
+        _robot_surfaces(False, True, lp, G, X, ref, LAW)
     else:
-        _robot_law(False, False, lp, G, X, Zt, tt, ref, LAW, CMD, m0s, acc)
+        _robot_surfaces(False, False, lp, G, X, ref, LAW)
+    _robot_torque(lp, G, X, ctx.Zt, ctx.tt, ctx.kt, ref, LAW, ctx.CMD, ctx.m0s, ctx.acc)
     return STATUS_OK

@@ -2,10 +2,11 @@ r"""The batch engine's SIMD lanes for an n-joint robot: 8 runs side by side unde
 67) or Fixed TSMC (70), fixed step (RK4 or semi-implicit Euler, generated from their tableaus),
 exact sensor, ideal actuator, no per-run disturbance scale and no kept trajectories.
 
-The plant's ABA and the nominal model's M0, C0 q̇, G0 (eq. 11) are the robot's straight-line
-graphs printed over the lanes (:mod:`fxsmc.plants.straight_lanes`), reached through function
-pointers of one signature, so this engine compiles once for every robot (and any n) and a new
-robot compiles only its two lane kernels. The engine is built from the loop's declaration: its
+The plant's ABA and the nominal model's terms (eq. 11: one RNEA at q̈_d - v for the full model,
+C0 q̇ and G0 for eq. (41)'s scalar M0) are the robot's straight-line graphs printed over the lanes
+(:mod:`fxsmc.plants.straight_lanes`), reached through function pointers of one signature, so this
+engine compiles once for every robot (and any n) and a new robot compiles only its two lane
+kernels. The engine is built from the loop's declaration: its
 control instant is generated from :data:`.blocks.CONTROL_INSTANT` (each block's lane form; the
 law's is the generic law's per-joint pieces in loops over the lanes, :mod:`._lane_law`), its
 integrator step from the tableau (:mod:`._lane_stages`, ABA as its plant, the stage state in ABA's
@@ -17,7 +18,11 @@ What differs from the generic loop (:mod:`._loop`), and nothing else:
 * q̈ comes from ABA (the straight-line ``forward_graph``) where the generic loop solves
   M q̈ = f - C q̇ - G by Cholesky: the same dynamics by another algorithm, equal to rounding
   (about 1e-13 relative, tests/test_lanes_robot.py);
-* sin and cos are :func:`._lane_math.sincos` (within an ulp of libm);
+* sin and cos are :func:`._lane_math.sincos`, and sig^r of the reaching term (eq. 32)
+  :func:`._lane_math.lane_sig` (each within an ulp of libm);
+* the law's τ0 + τ1 (eqs. 31-32) with the full nominal model is one RNEA at q̈_d - v, where the
+  generic loop's split law runs two (M0 q̈_d + C0 q̇ + G0 and M0 v) and the whole law forms M0:
+  the same sum, equal to rounding (tests/test_lanes_robot.py);
 * the reference and the disturbance are evaluated once per step for the 8 lanes.
 
 A table of lane rows holds quantity k of lane l at ``T[k * LANES + l]``.
@@ -109,7 +114,7 @@ def _finish(A, accs, codes, done, run_of, alive, l, code, k):
 
 @_cached
 @njit(_nrt=False, error_model="numpy", nogil=True)
-def _block(kf, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max,
+def _block(kf, ks, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max,
            cfg, x0, accs, codes, done, Zf, Zt, X, K, HELD, TAU_IN, CMD, LAW, ref, dist, e, tau, cmd, acc, A, run_of,
            alive, stop):
     """Runs first .. first + LANES - 1 (the last lanes repeat the last run past the end); every
@@ -134,6 +139,7 @@ def _block(kf, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_pa
         Zf[fok * L + l] = 1.0
         for j in range(accs.shape[1]):
             A[l, j] = accs[r, j]
+    ks(Zf)  # ABA's model-only values of the 8 lanes' plants (straight_lanes.model_only), once per block
     ctx = RobotLanes(X, Zt, tt, kt, ref, ref_kind, ref_par, lp, G, lp.M0_scalar, lp.half > 0.0, lp.fcfsm > 0.0, LAW, acc,
                      CMD, HELD, TAU_IN, tau_max, stop)
     to_control = 0
@@ -193,18 +199,18 @@ def _block(kf, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_pa
 
 @_cached
 @njit(parallel=True, nogil=True, error_model="numpy")
-def run_robot_lanes(kf, kt, ft, tt, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max, cfg, x0, accs,
+def run_robot_lanes(kf, ks, kt, ft, tt, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max, cfg, x0, accs,
                     codes, done):
-    """Every run of a batch, LANES at a time, blocks in parallel: ``kf``, ``kt`` the robot's lane
-    kernels (straight_lanes.LaneKernels), ``ft``, ``tt`` their tables' rows, ``pars`` (runs, p)
-    the true plants, ``nom`` the nominal model, ``lp`` the law's scalars (._lane_tables.law_scalars),
+    """Every run of a batch, LANES at a time, blocks in parallel: ``kf``, ``ks``, ``kt`` the robot's
+    lane kernels (straight_lanes.LaneKernels: ABA, its setup, and the law's model terms,
+    ``law_kernel``), ``ft``, ``tt`` their tables' rows, ``pars`` (runs, p) the true plants, ``nom`` the nominal model, ``lp`` the law's scalars (._lane_tables.law_scalars),
     ``G`` (3, n) K0, K1, K2."""
     L = LANES
     runs, n = x0.shape[0], x0.shape[2]
     blocks = (runs + L - 1) // L
     width = accs.shape[1]
     for b in prange(blocks):
-        _block(kf, kt, ft, tt, b * L, runs, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max, cfg,
+        _block(kf, ks, kt, ft, tt, b * L, runs, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max, cfg,
                x0, accs, codes, done, np.zeros(ft[FT.size] * L), np.zeros(tt[TT.size] * L), np.zeros(2 * n * L),
                np.zeros(RK4_STAGES * 2 * n * L), np.zeros(n * L), np.zeros(n * L), np.zeros(n * L),
                np.zeros(LAW_BLOCKS * n * L), np.zeros((3, n)), np.zeros((3, n)), np.zeros(n), np.zeros(n), np.zeros(n),

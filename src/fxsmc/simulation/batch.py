@@ -306,7 +306,7 @@ def simulate_batch(
     if engine == "robot":
         from ..plants.straight_lanes import lane_kernels, table_rows
 
-        kernels = lane_kernels(plant.params())  # generated and compiled here, on the first batch that needs them
+        kernels = lane_kernels(plant.params())  # generated here, on the first batch that needs them
         if kernels is None:
             why_not = "the robot is too large to unroll into straight-line lane kernels"
     if fast and why_not:
@@ -326,7 +326,8 @@ def simulate_batch(
         from . import _robot_lanes
 
         size = plant.params().size
-        ft, tt = table_rows("forward", size, n), table_rows("terms", size, n)
+        ft, tt = table_rows("forward", size, n, kernels.pre("forward")), table_rows("terms", size, n)
+        kf, ks, kt = kernels.forward, kernels.forward_setup, kernels.law_kernel(lp.M0_scalar > 0.0)  # compiled on first use
         nom = np.ascontiguousarray(controller.model.params(), dtype=float)
     previous = numba.get_num_threads()
     if threads is not None:
@@ -341,7 +342,7 @@ def simulate_batch(
             if lanes and engine == "robot":
                 with warnings.catch_warnings():  # the lane kernels come as first-class functions, "experimental" in Numba
                     warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
-                    _robot_lanes.run_robot_lanes(kernels.forward, kernels.terms, ft, tt, plant_pars[a:b], nom, lp, G,
+                    _robot_lanes.run_robot_lanes(kf, ks, kt, ft, tt, plant_pars[a:b], nom, lp, G,
                                                  system.reference.kind, system.reference.par, system.disturbance.kind,
                                                  system.disturbance.par, system.tau_max, prep.cfg, x0[a:b], accs[a:b],
                                                  codes[a:b], done[a:b])
