@@ -109,6 +109,67 @@ def test_a_tableaus_lane_step_is_the_generic_step_bitwise(name, tableau, one_gro
     assert np.all(np.isfinite(got)) and not np.array_equal(got, x0)  # it moved, and nothing read a NaN row
 
 
+@njit(_nrt=False, inline="always")
+def rows_begin(ctx, inp, src, so, first):
+    """The rows form's plant: every lane's slopes (q̇_i, q̈_i) into the rows of ctx's table D."""
+    tau, D = ctx
+    for i in range(N):
+        for l in range(LANES):
+            q, v = src[(so + i) * LANES + l], src[(so + N + i) * LANES + l]
+            D[i * LANES + l] = v
+            D[(N + i) * LANES + l] = accel(q, v, tau[i * LANES + l], inp)
+
+
+@njit(_nrt=False, inline="always")
+def rows_slopes(ctx, inp, src, so, groups):
+    D = ctx[1]
+    return D[:groups * LANES], D[groups * LANES:2 * groups * LANES]
+
+
+@pytest.mark.parametrize("name, tableau", [("rk4", RK4), ("kutta3", KUTTA3), ("heun3", HEUN3), ("euler", None)])
+def test_the_rows_form_is_the_generic_step_bitwise(name, tableau):
+    """The rows form of the lane step (the robot lanes': slopes left in rows by the plant, loops over
+    row views) gives exactly the generic loop's step of the same tableau on every lane."""
+    from fxsmc.simulation._lane_stages import lane_euler_rows, lane_step_rows
+
+    x0, tau = _starts()
+    if tableau is None:
+        lane = lane_euler_rows("rows_euler", 2, lane_inputs, rows_begin, rows_slopes)
+        generic = _loop._semi_implicit_euler(generic_slopes, 2, inline=False)
+        stages = 1
+    else:
+        C, A, B, Bd = (np.asarray(a, dtype=float) for a in tableau)
+        lane = lane_step_rows("rows_" + name, C, A, B, float(Bd), 2, lane_inputs, rows_begin, rows_slopes)
+        generic = _stages.explicit_step("generic_" + name, C, A, B, float(Bd), 2, generic_slopes, inline=False)
+        stages = len(C)
+    xo, so, ko = 1, 1 + 2 * N, 1 + 4 * N
+    T = np.full((ko + stages * 2 * N) * LANES, np.nan)
+    T[xo * LANES:(xo + 2 * N) * LANES] = x0.transpose(1, 2, 0).reshape(-1)
+    ctx = (np.ascontiguousarray(tau.T).reshape(-1), np.full(2 * N * LANES, np.nan))
+    dt, steps, t0 = 0.01, 50, 0.3
+    _runner(lane)(ctx, T, xo, so, ko, N, t0, dt, steps)
+    got = T[xo * LANES:(xo + 2 * N) * LANES].reshape(2, N, LANES).transpose(2, 0, 1)
+    run_generic = _generic_runner(generic)
+    for l in range(LANES):
+        x = x0[l].copy()
+        ws = WS(np.zeros((max(stages, 1), 2, N)), np.zeros((2, N)))
+        run_generic(x, tau[l], ws, t0, dt, steps)
+        assert np.array_equal(got[l], x), (name, l)
+    assert np.all(np.isfinite(got)) and not np.array_equal(got, x0)
+
+
+def test_the_rows_form_loops_over_row_views():
+    """One loop per stage that copies the slopes and one that forms the stage state, each over the
+    rows' views (the index m, no lane loop at run-time offsets), the zero coefficients left out."""
+    from fxsmc.simulation._lane_stages import lane_step_rows_source
+
+    C, A, B, Bd = (np.asarray(a, dtype=float) for a in KUTTA3)
+    text = lane_step_rows_source("s", C, A, B, float(Bd), 2)
+    assert text.count("for m in range(N)") == 2 * 2 + 1 and "for l in" not in text
+    assert "(-1.0 * dt)" in text and "(2.0 * dt)" in text and "(0.0 * dt)" not in text
+    assert text.count("stage_inputs(ctx") == 3
+
+
 def _generic_runner(step):
     @njit(_nrt=False)
     def run(x, tau, ws, t0, dt, steps):

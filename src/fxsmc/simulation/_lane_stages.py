@@ -12,6 +12,13 @@ The coefficients are literals and the zero ones of A are left out, the sums run 
 (``tests/test_lanes.py`` checks it on a scalar lane); semi-implicit Euler is
 :func:`._loop._semi_implicit_euler`'s order (velocity first, then the position with the new one).
 
+The robot lanes use the *rows* form (:func:`lane_step_rows`): their plant, ABA over the 8 lanes,
+leaves its slopes in rows of its table, and every loop runs over whole rows as views (an index
+m = i * LANES + l over all groups' lanes), which LLVM vectorises where it does not vectorise a loop
+of 8 lanes at run-time row offsets (the Panda's RK4 step less its ABA: 16 against 55 ns per lane,
+docs/performance.md, round 5); the same operations in the same order, so the results are bitwise
+the fused form's.
+
 The plant is a parameter, three inlined kernels the engine passes in:
 
 * ``stage_inputs(ctx, t) -> inp``: what the stage's right-hand side reads at time t besides the
@@ -114,6 +121,81 @@ def lane_euler_source(name: str, width: int, one_group: bool = False) -> str:
     return "\n".join(lines) + "\n"
 
 
+def lane_step_rows_source(name: str, C: np.ndarray, A: np.ndarray, B: np.ndarray, B_denominator: float,
+                          width: int) -> str:
+    """Python source of the lane step of the tableau in the *rows* form, for a plant whose
+    ``stage_begin`` leaves its slopes in rows: ``slope_rows(ctx, inp, src, so, groups)`` gives
+    them as ``width`` row views of ``groups * LANES`` (all groups' lanes of one slope row), and
+    every loop runs over such a view's index m = i * LANES + l, a non-negative index over a run-time
+    length, which LLVM vectorises with run-time alias checks (a loop of 8 lanes at run-time row
+    offsets it does not: too short for the checks). Per stage, one loop copies the slopes into K
+    and one forms the next stage state from K (fused, the loop would read the slope rows and write
+    the stage state, which for a robot are the same rows of ABA's table, and the alias checks would
+    fail); the last stage's loop the update. The same operations in the same order as
+    :func:`lane_step_source`, so the results are bitwise the same (tests/test_lanes.py)."""
+    stages = len(C)
+    lines = [f"def {name}(ctx, X, xo, S, so, K, ko, groups, t, dt):",
+             f"    h = dt / {_literal(B_denominator)}",
+             "    N = groups * LANES"]
+    for r in range(width):
+        lines += [f"    x{r} = X[(xo + {r} * groups) * LANES:(xo + {r + 1} * groups) * LANES]",
+                  f"    s{r} = S[(so + {r} * groups) * LANES:(so + {r + 1} * groups) * LANES]"]
+    for m in range(stages - 1):
+        for r in range(width):
+            row = m * width + r
+            lines.append(f"    k{m}_{r} = K[(ko + {row} * groups) * LANES:(ko + {row + 1} * groups) * LANES]")
+    slopes = ", ".join(f"d{r}" for r in range(width)) + ("," if width == 1 else "")
+    for s in range(stages):
+        src, first = ("X", "xo") if s == 0 else ("S", "so")
+        if s == 0 or C[s] != C[s - 1]:
+            lines.append(f"    inp = stage_inputs(ctx, {'t' if s == 0 else f't + {_literal(C[s])} * dt'})")
+        lines += [f"    stage_begin(ctx, inp, {src}, {first}, {s == 0})",
+                  f"    {slopes} = slope_rows(ctx, inp, {src}, {first}, groups)"]
+        if s < stages - 1:
+            lines.append("    for m in range(N):")
+            lines += [f"        k{s}_{r}[m] = d{r}[m]" for r in range(width)]
+            lines.append("    for m in range(N):")
+            for r in range(width):
+                terms = "".join(f" + ({_literal(A[s + 1, j])} * dt) * k{j}_{r}[m]" for j in range(s + 1)
+                                if A[s + 1, j] != 0.0)
+                lines.append(f"        s{r}[m] = x{r}[m]{terms}")
+        else:  # the last stage: the update, with its slopes from the rows
+            lines.append("    for m in range(N):")
+            for r in range(width):
+                weighted = " + ".join([f"{_literal(B[j])} * k{j}_{r}[m]" for j in range(s)] + [f"{_literal(B[s])} * d{r}[m]"])
+                lines.append(f"        x{r}[m] += h * ({weighted})")
+    return "\n".join(lines) + "\n"
+
+
+def lane_euler_rows_source(name: str, width: int) -> str:
+    """Python source of the semi-implicit Euler lane step in the rows form (see
+    :func:`lane_step_rows_source`): each velocity row first, then its position with the new one."""
+    half = width // 2
+    slopes = ", ".join(f"d{r}" for r in range(width))
+    lines = [f"def {name}(ctx, X, xo, S, so, K, ko, groups, t, dt):",
+             f"    h = dt * ({_literal(EULER_B[0])} / {_literal(EULER_B_DENOMINATOR)})",
+             "    N = groups * LANES"]
+    lines += [f"    x{r} = X[(xo + {r} * groups) * LANES:(xo + {r + 1} * groups) * LANES]" for r in range(width)]
+    lines += ["    inp = stage_inputs(ctx, t)", "    stage_begin(ctx, inp, X, xo, True)",
+              f"    {slopes} = slope_rows(ctx, inp, X, xo, groups)", "    for m in range(N):"]
+    lines += [f"        x{r}[m] += h * d{r}[m]" for r in range(half, width)]
+    lines += [f"        x{r}[m] += h * x{r + half}[m]" for r in range(half)]
+    return "\n".join(lines) + "\n"
+
+
+def lane_step_rows(name: str, C, A, B, B_denominator, width: int, stage_inputs, stage_begin, slope_rows):
+    """The compiled (inlined) lane step of a tableau in the rows form (:func:`lane_step_rows_source`)."""
+    source = lane_step_rows_source(name, np.asarray(C), np.asarray(A), np.asarray(B), float(B_denominator), width)
+    return _compiled(source, name, stage_inputs, stage_begin, slope_rows,
+                     f"One lane step of the tableau over slope rows of width {width}", "slope_rows")
+
+
+def lane_euler_rows(name: str, width: int, stage_inputs, stage_begin, slope_rows):
+    """The compiled (inlined) semi-implicit Euler lane step in the rows form."""
+    return _compiled(lane_euler_rows_source(name, width), name, stage_inputs, stage_begin, slope_rows,
+                     f"One semi-implicit Euler lane step over slope rows of width {width}", "slope_rows")
+
+
 def lane_step(name: str, C, A, B, B_denominator, width: int, stage_inputs, stage_begin, lane_slopes,
               one_group: bool = False):
     """The compiled (inlined) fused lane step of a tableau over the plant's three kernels."""
@@ -127,6 +209,6 @@ def lane_euler(name: str, width: int, stage_inputs, stage_begin, lane_slopes, on
                      f"One semi-implicit Euler lane step over row groups of {width}")
 
 
-def _compiled(source, name, stage_inputs, stage_begin, lane_slopes, doc):
-    namespace = {"LANES": LANES, "stage_inputs": stage_inputs, "stage_begin": stage_begin, "lane_slopes": lane_slopes}
+def _compiled(source, name, stage_inputs, stage_begin, lane_slopes, doc, slopes_name="lane_slopes"):
+    namespace = {"LANES": LANES, "stage_inputs": stage_inputs, "stage_begin": stage_begin, slopes_name: lane_slopes}
     return generated_kernel(source, name, namespace, "fxsmc.simulation._lane_stages", doc, inline=True)

@@ -5,12 +5,12 @@ exact sensor, ideal actuator, no per-run disturbance scale and no kept trajector
 The plant's ABA and the nominal model's terms (eq. 11: one RNEA at q̈_d - v for the full model,
 C0 q̇ and G0 for eq. (41)'s scalar M0) are the robot's straight-line graphs printed over the lanes
 (:mod:`fxsmc.plants.straight_lanes`), reached through function pointers of one signature, so this
-engine compiles once for every robot (and any n) and a new robot compiles only its two lane
-kernels. The engine is built from the loop's declaration: its
+engine compiles once for every robot (and any n) and a new robot compiles only its lane kernels
+(ABA, ABA's setup, the law's model terms). The engine is built from the loop's declaration: its
 control instant is generated from :data:`.blocks.CONTROL_INSTANT` (each block's lane form; the
 law's is the generic law's per-joint pieces in loops over the lanes, :mod:`._lane_law`), its
-integrator step from the tableau (:mod:`._lane_stages`, ABA as its plant, the stage state in ABA's
-own rows). The metrics are :func:`fxsmc.metrics.metrics_update` and
+integrator step from the tableau (:mod:`._lane_stages` in its rows form, ABA as its plant, the
+stage state in ABA's own rows). The metrics are :func:`fxsmc.metrics.metrics_update` and
 :func:`~fxsmc.metrics.control_update` per lane.
 
 What differs from the generic loop (:mod:`._loop`), and nothing else:
@@ -41,7 +41,7 @@ from ..metrics import control_update, metrics_update
 from ..plants.straight_lanes import FT, TT
 from ..signals import signal_eval
 from ._lane_law import LAW_BLOCKS
-from ._lane_stages import lane_euler, lane_step
+from ._lane_stages import lane_euler_rows, lane_step_rows
 from ._lane_math import lane_kernel
 from ._lane_tables import LANES, RobotLanes
 from ._lanes import lane_state_status
@@ -51,21 +51,20 @@ from .tableaus import RK4_A, RK4_B, RK4_B_DENOMINATOR, RK4_C, RK4_STAGES
 @lane_kernel
 def _robot_inputs(ctx, t):
     """The stage's input besides the state: the held torque plus τ_d(t) into the rows f of ABA's
-    table (once per node of the tableau)."""
+    table (once per node of the tableau); over row views, a loop LLVM vectorises."""
     kf, Zf, ft, held, dist_kind, dist_par, dist = ctx
     L = LANES
     n = dist.shape[1]
-    f = ft[FT.f]
+    f = Zf[ft[FT.f] * L:(ft[FT.f] + n) * L]
     if dist_kind != SIGNAL_ZERO:
         signal_eval(dist_kind, dist_par, t, dist[0], dist[1], dist[2])
         for i in range(n):
             d = dist[0, i]
             for l in range(L):
-                Zf[(f + i) * L + l] = held[i * L + l] + d
+                f[i * L + l] = held[i * L + l] + d
     else:
-        for i in range(n):
-            for l in range(L):
-                Zf[(f + i) * L + l] = held[i * L + l]
+        for m in range(n * L):
+            f[m] = held[m]
     return 0.0
 
 
@@ -76,26 +75,28 @@ def _robot_begin(ctx, inp, src, so, first):
     kf, Zf, ft = ctx[0], ctx[1], ctx[2]
     L = LANES
     if first:
-        q = ft[FT.q]
-        for a in range(2 * ctx[6].shape[1]):
-            for l in range(L):
-                Zf[(q + a) * L + l] = src[(so + a) * L + l]
+        rows = 2 * ctx[6].shape[1] * L
+        z, x = Zf[ft[FT.q] * L:ft[FT.q] * L + rows], src[so * L:so * L + rows]
+        for m in range(rows):
+            z[m] = x[m]
     kf(Zf)
 
 
 @lane_kernel
-def _robot_slopes(ctx, inp, src, so, groups, i, l):
-    """(q̇_i, q̈_i) of lane l: the stage state's velocity and ABA's acceleration (a pivot that is not
-    positive has cleared the lane's ok row)."""
+def _robot_slope_rows(ctx, inp, src, so, groups):
+    """The slopes (q̇, q̈) of every lane as row views of ABA's table: the stage state's velocity
+    and ABA's acceleration (a pivot that is not positive has cleared the lane's ok row)."""
     Zf, ft = ctx[1], ctx[2]
-    return Zf[(ft[FT.dq] + i) * LANES + l], Zf[(ft[FT.ddq] + i) * LANES + l]
+    L = LANES
+    return Zf[ft[FT.dq] * L:(ft[FT.dq] + groups) * L], Zf[ft[FT.ddq] * L:(ft[FT.ddq] + groups) * L]
 
 
 # the state is n groups of 2 rows (q_i, q̇_i); the steps are generated from the tableaus
-# (._lane_stages), in the fused form, over the kernels above
-_step_rk4 = lane_step("_step_rk4", RK4_C, RK4_A, RK4_B, RK4_B_DENOMINATOR, 2, _robot_inputs, _robot_begin,
-                      _robot_slopes)
-_step_euler = lane_euler("_step_euler", 2, _robot_inputs, _robot_begin, _robot_slopes)
+# (._lane_stages) in the rows form (loops over the slope rows' views, which LLVM vectorises), over
+# the kernels above
+_step_rk4 = lane_step_rows("_step_rk4", RK4_C, RK4_A, RK4_B, RK4_B_DENOMINATOR, 2, _robot_inputs, _robot_begin,
+                           _robot_slope_rows)
+_step_euler = lane_euler_rows("_step_euler", 2, _robot_inputs, _robot_begin, _robot_slope_rows)
 #: the control instant over the lanes, generated from the declaration (.blocks.CONTROL_INSTANT,
 #: each block's lane form)
 _instant = lane_instant("robot")
