@@ -11,7 +11,9 @@ control instant is generated from :data:`.blocks.CONTROL_INSTANT` (each block's 
 law's is the generic law's per-joint pieces in loops over the lanes, :mod:`._lane_law`), its
 integrator step from the tableau (:mod:`._lane_stages` in its rows form, ABA as its plant, the
 stage state in ABA's own rows). The metrics are :func:`fxsmc.metrics.metrics_update` and
-:func:`~fxsmc.metrics.control_update` per lane.
+:func:`~fxsmc.metrics.control_update` written over the lanes (:func:`_metrics_lanes`,
+:func:`_control_lanes`: the same operations per lane and joint, as selects, the accumulator a lane
+table).
 
 What differs from the generic loop (:mod:`._loop`), and nothing else:
 
@@ -37,7 +39,8 @@ from numba import njit, prange
 
 from .._jit import _cached
 from .._kinds import INTEGRATOR_EULER, SIGNAL_ZERO, STATUS_OK, STATUS_SINGULAR
-from ..metrics import control_update, metrics_update
+from ..metrics import (ABS_E, CHAT_COUNT, CHAT_PREV, CHAT_SUM, COUNT, CTRL_COUNT, ENERGY_INT, ENERGY_SUM, JUMP,
+                       JUMP_T, LAST_T, N_BLOCKS, PREV, SAT, SETTLE, TMAX, TMIN, TV)
 from ..plants.straight_lanes import FT, TT
 from ..signals import signal_eval
 from ._lane_law import LAW_BLOCKS
@@ -102,12 +105,79 @@ _step_euler = lane_euler_rows("_step_euler", 2, _robot_inputs, _robot_begin, _ro
 _instant = lane_instant("robot")
 
 
+@lane_kernel
+def _metrics_lanes(AC, X, HELD, QD, SQ, n, t, dt_next, thr):
+    """:func:`fxsmc.metrics.metrics_update` of every lane, its accumulator a lane table AC (entry j
+    of lane l at ``AC[j * LANES + l]``): the same operations per lane and joint, as selects in one
+    loop over every joint's lanes as row views (e = q - q_d from the row QD of q_d repeated over
+    the lanes), which LLVM vectorises; τᵀτ summed per lane over the joints in order (``SQ``)."""
+    L = LANES
+    N = n * L
+    base = N_BLOCKS * N
+    first = AC[base + COUNT * L] == 0.0  # every lane of a block has taken the same samples
+    q, tau, qd = X[:N], HELD[:N], QD[:N]
+    settle, tmin, tmax = AC[SETTLE * N:(SETTLE + 1) * N], AC[TMIN * N:(TMIN + 1) * N], AC[TMAX * N:(TMAX + 1) * N]
+    abs_e, tv, prev = AC[ABS_E * N:(ABS_E + 1) * N], AC[TV * N:(TV + 1) * N], AC[PREV * N:(PREV + 1) * N]
+    jump, jump_t = AC[JUMP * N:(JUMP + 1) * N], AC[JUMP_T * N:(JUMP_T + 1) * N]
+    for m in range(N):
+        e = q[m] - qd[m]
+        st = settle[m]
+        settle[m] = (t if math.isnan(st) else st) if abs(e) < thr else np.nan  # a NaN error is never settled
+        ti = tau[m]
+        tmin[m] = min(tmin[m], ti)
+        tmax[m] = max(tmax[m], ti)
+        abs_e[m] += abs(e)
+        d = abs(ti - prev[m])
+        tv[m] = tv[m] if first else tv[m] + d
+        jm = jump[m]
+        bigger = (not first) and d > jm
+        jump[m] = d if bigger else jm
+        jump_t[m] = t if bigger else jump_t[m]
+        prev[m] = ti
+    for l in range(L):
+        SQ[l] = 0.0
+    for i in range(n):
+        for l in range(L):
+            ti = tau[i * L + l]
+            SQ[l] += ti * ti
+    for l in range(L):
+        AC[base + ENERGY_SUM * L + l] += SQ[l]
+        AC[base + ENERGY_INT * L + l] += SQ[l] * dt_next
+        AC[base + COUNT * L + l] += 1.0
+        AC[base + LAST_T * L + l] = t
+
+
+@lane_kernel
+def _control_lanes(AC, X, CMD, HELD, QD, tau_max, n, thr):
+    """:func:`fxsmc.metrics.control_update` of every lane on the lane table AC (see
+    :func:`_metrics_lanes`), as selects."""
+    L = LANES
+    N = n * L
+    base = N_BLOCKS * N
+    first = AC[base + CTRL_COUNT * L] == 0.0
+    for i in range(n):
+        tm = tau_max[i]
+        for l in range(L):
+            m = i * L + l
+            AC[SAT * N + m] += 1.0 if abs(CMD[m]) >= tm else 0.0
+    q, tau, qd = X[:N], HELD[:N], QD[:N]
+    cs, cc = AC[CHAT_SUM * N:(CHAT_SUM + 1) * N], AC[CHAT_COUNT * N:(CHAT_COUNT + 1) * N]
+    cp = AC[CHAT_PREV * N:(CHAT_PREV + 1) * N]
+    for m in range(N):
+        settled = abs(q[m] - qd[m]) < thr
+        cs[m] = (cs[m] if first else cs[m] + abs(tau[m] - cp[m])) if settled else 0.0
+        cc[m] = (cc[m] if first else cc[m] + 1.0) if settled else 0.0
+        cp[m] = tau[m]
+    for l in range(L):
+        AC[base + CTRL_COUNT * L + l] += 1.0
+
+
 @_cached
 @njit(_nrt=False, error_model="numpy", nogil=True)
-def _finish(A, accs, codes, done, run_of, alive, l, code, k):
+def _finish(AC, accs, codes, done, run_of, alive, l, code, k):
     r = run_of[l]
     for j in range(accs.shape[1]):
-        accs[r, j] = A[l, j]
+        accs[r, j] = AC[j * LANES + l]
     codes[r] = code
     done[r] = k
     alive[l] = False
@@ -116,8 +186,8 @@ def _finish(A, accs, codes, done, run_of, alive, l, code, k):
 @_cached
 @njit(_nrt=False, error_model="numpy", nogil=True)
 def _block(kf, ks, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max,
-           cfg, x0, accs, codes, done, Zf, Zt, X, K, HELD, TAU_IN, CMD, LAW, ref, dist, e, tau, cmd, acc, A, run_of,
-           alive, stop):
+           cfg, x0, accs, codes, done, Zf, Zt, X, K, HELD, TAU_IN, CMD, LAW, ref, dist, QD, SQ, acc, A, run_of, alive,
+           stop):
     """Runs first .. first + LANES - 1 (the last lanes repeat the last run past the end); every
     buffer after ``done`` is this block's own (:func:`run_robot_lanes` allocates them)."""
     L = LANES
@@ -139,7 +209,7 @@ def _block(kf, ks, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, re
             X[(n + i) * L + l] = x0[r, 1, i]
         Zf[fok * L + l] = 1.0
         for j in range(accs.shape[1]):
-            A[l, j] = accs[r, j]
+            A[j * L + l] = accs[r, j]
     ks(Zf)  # ABA's model-only values of the 8 lanes' plants (straight_lanes.model_only), once per block
     ctx = RobotLanes(X, Zt, tt, kt, ref, ref_kind, ref_par, lp, G, lp.M0_scalar, lp.half > 0.0, lp.fcfsm > 0.0, LAW, acc,
                      CMD, HELD, TAU_IN, tau_max, stop)
@@ -160,18 +230,11 @@ def _block(kf, ks, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, re
                 if alive[l] and stop[l] != 0.0:
                     _finish(A, accs, codes, done, run_of, alive, l, int(stop[l]), k)
                 stop[l] = 0.0
-            for l in range(L):
-                for i in range(n):
-                    e[i] = X[i * L + l] - ref[0, i]
-                    cmd[i] = CMD[i * L + l]
-                    tau[i] = HELD[i * L + l]
-                control_update(A[l], cmd, tau, tau_max, e, thr)
-        dt_next = dt if k < n_steps else 0.0
-        for l in range(L):
-            for i in range(n):
-                e[i] = X[i * L + l] - ref[0, i]
-                tau[i] = HELD[i * L + l]
-            metrics_update(A[l], t, e, tau, dt_next, thr)
+            for i in range(n):  # the error's q_d until the next instant, over the lanes
+                for l in range(L):
+                    QD[i * L + l] = ref[0, i]
+            _control_lanes(A, X, CMD, HELD, QD, tau_max, n, thr)
+        _metrics_lanes(A, X, HELD, QD, SQ, n, t, dt if k < n_steps else 0.0, thr)
         to_control -= 1
         if k == n_steps:
             for l in range(L):
@@ -214,6 +277,6 @@ def run_robot_lanes(kf, ks, kt, ft, tt, pars, nom, lp, G, ref_kind, ref_par, dis
         _block(kf, ks, kt, ft, tt, b * L, runs, pars, nom, lp, G, ref_kind, ref_par, dist_kind, dist_par, tau_max, cfg,
                x0, accs, codes, done, np.zeros(ft[FT.size] * L), np.zeros(tt[TT.size] * L), np.zeros(2 * n * L),
                np.zeros(RK4_STAGES * 2 * n * L), np.zeros(n * L), np.zeros(n * L), np.zeros(n * L),
-               np.zeros(LAW_BLOCKS * n * L), np.zeros((3, n)), np.zeros((3, n)), np.zeros(n), np.zeros(n), np.zeros(n),
-               np.zeros(4 * L), np.zeros((L, width)), np.zeros(L, dtype=np.int64), np.ones(L, dtype=np.bool_),
+               np.zeros(LAW_BLOCKS * n * L), np.zeros((3, n)), np.zeros((3, n)), np.zeros(n * L), np.zeros(L),
+               np.zeros(4 * L), np.zeros(width * L), np.zeros(L, dtype=np.int64), np.ones(L, dtype=np.bool_),
                np.zeros(L))
