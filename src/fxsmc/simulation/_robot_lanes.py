@@ -172,6 +172,22 @@ def _control_lanes(AC, X, CMD, HELD, QD, tau_max, n, thr):
         AC[base + CTRL_COUNT * L + l] += 1.0
 
 
+@lane_kernel
+def _all_regular(X, Zf, fok, alive, limit):
+    """Whether every lane is alive, its pivots positive and its state finite within the limit,
+    when the per-lane checks (lane_state_status) would stop none: one count over the whole state
+    as a row view, which LLVM vectorises (the per-lane checks exit at the first bad row)."""
+    L = LANES
+    bad = 0
+    for l in range(L):
+        bad += 0 if alive[l] and Zf[fok * L + l] != 0.0 else 1
+    x = X[:X.shape[0]]
+    for m in range(x.shape[0]):
+        v = x[m]
+        bad += 0 if (v - v == 0.0 and abs(v) <= limit) else 1  # v - v is NaN for inf and NaN
+    return bad == 0
+
+
 @_cached
 @njit(_nrt=False, error_model="numpy", nogil=True)
 def _finish(AC, accs, codes, done, run_of, alive, l, code, k):
@@ -245,6 +261,8 @@ def _block(kf, ks, kt, ft, tt, first, runs_total, pars, nom, lp, G, ref_kind, re
             _step_euler((kf, Zf, ft, TAU_IN, dist_kind, dist_par, dist), X, 0, Zf, ft[FT.q], K, 0, n, t, dt)
         else:
             _step_rk4((kf, Zf, ft, TAU_IN, dist_kind, dist_par, dist), X, 0, Zf, ft[FT.q], K, 0, n, t, dt)
+        if _all_regular(X, Zf, fok, alive, limit):
+            continue
         for l in range(L):
             if alive[l]:
                 if Zf[fok * L + l] == 0.0:
