@@ -21,7 +21,10 @@ at compile-time row offsets, so that LLVM sees that the rows do not overlap and 
 no runtime alias checks; measured on the Panda, tables as separate arrays did not vectorise):
 
 * ``forward(Z)``  ABA (rows q, q̇, f -> q̈), q̈ = M^-1 (f - C q̇ - G - τ_f); the ok row is set
-  to 0.0 where a pivot is not positive (left as it is elsewhere: the caller sets it to 1.0);
+  to 0.0 where a pivot is not positive (left as it is elsewhere: the caller sets it to 1.0). The
+  values that depend on the packed model alone (:func:`model_only`) it reads from its rows
+  ``pre``, which ``forward_setup(Z)`` computes once the rows ``par`` hold the lanes' models (once
+  per lane group, not at every call: the same operations, so the same results);
 * ``terms(Z)``  rows q, q̇ -> M (rows i n + j), C q̇ + τ_f and G: the law's model terms with
   eq. (41)'s scalar M0;
 * ``inverse(Z)``  RNEA (rows q, q̇, q̈ -> τ = M q̈ + C q̇ + G + τ_f): the law's model terms with
@@ -94,9 +97,9 @@ def table_rows(kernel: str, par_size: int, n: int, pre: int = 0) -> np.ndarray:
     return layout.pack(rows, size=at).astype(np.int64)
 
 
-def _statements(nodes, rows: dict, indent: str, stored: dict) -> list[str]:
-    """One assignment per node (one sincos per joint angle); a node in ``stored`` is read from its
-    table row instead."""
+def _statements(nodes, rows: dict, indent: str, stored: dict):
+    """The lines of one assignment per node (one sincos per joint angle), a node in ``stored`` read
+    from its table row instead, and the function that prints a reference to a value."""
     def ref(x):
         return f"Z[{stored[x] * LANES} + l]" if isinstance(x, str) and x in stored else _ref(x, rows)
 

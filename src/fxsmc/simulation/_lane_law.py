@@ -5,7 +5,11 @@ boundary_layer_torque), the bodies the generic loop inlines. At p = 0.5, q = 1.5
 the exponents as literals, so the exponent tests of ``functions._pow`` fold away at compile time
 and the square-root paths remain (no exponent tested per lane, no second body of the formulas).
 The sums the law forms over the joints (M0 q̈_d, M0 v, the norms; controllers._common.matvec_add,
-norm, norm_sum) are written out over the lanes, each lane's sum over j in the generic order."""
+norm, norm_sum) are written out over the lanes, each lane's sum over j in the generic order; the
+robot lanes with the full nominal model take M0 q̈_d - M0 v + C0 q̇ + G0 from one RNEA at q̈_d - v
+instead (docs/equations.md, round 5), and sig^r of eq. (32) from the vectorisable
+:func:`._lane_math.lane_sig` (the two-link lanes keep libm's pow: their numbers are the paper's
+reproduction)."""
 
 from __future__ import annotations
 
