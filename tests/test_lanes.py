@@ -91,12 +91,16 @@ def test_a_tableaus_lane_step_is_the_generic_step_bitwise(name, tableau, one_gro
                          one_group=one_group)
         generic = _stages.explicit_step("generic_" + name, C, A, B, float(Bd), 2, generic_slopes, inline=False)
         stages = len(C)
+    _assert_lanes_are_the_generic_step(name, lane, generic, stages, np.ascontiguousarray(tau.T).reshape(-1), x0, tau)
+
+
+def _assert_lanes_are_the_generic_step(name, lane, generic, stages, ctx, x0, tau):
+    """50 steps of ``lane`` over one lane table against ``generic`` on each lane: bitwise."""
     # one lane table: the state at row 0, the stage state after it, the slopes after that (offsets
     # that are not zero, so a wrong row shows)
     xo, so, ko = 1, 1 + 2 * N, 1 + 4 * N
     T = np.full((ko + stages * 2 * N) * LANES, np.nan)
     T[xo * LANES:(xo + 2 * N) * LANES] = x0.transpose(1, 2, 0).reshape(-1)  # row r * N + i, lane l
-    ctx = np.ascontiguousarray(tau.T).reshape(-1)
     dt, steps, t0 = 0.01, 50, 0.3
     _runner(lane)(ctx, T, xo, so, ko, N, t0, dt, steps)
     got = T[xo * LANES:(xo + 2 * N) * LANES].reshape(2, N, LANES).transpose(2, 0, 1)
@@ -142,20 +146,8 @@ def test_the_rows_form_is_the_generic_step_bitwise(name, tableau):
         lane = lane_step_rows("rows_" + name, C, A, B, float(Bd), 2, lane_inputs, rows_begin, rows_slopes)
         generic = _stages.explicit_step("generic_" + name, C, A, B, float(Bd), 2, generic_slopes, inline=False)
         stages = len(C)
-    xo, so, ko = 1, 1 + 2 * N, 1 + 4 * N
-    T = np.full((ko + stages * 2 * N) * LANES, np.nan)
-    T[xo * LANES:(xo + 2 * N) * LANES] = x0.transpose(1, 2, 0).reshape(-1)
-    ctx = (np.ascontiguousarray(tau.T).reshape(-1), np.full(2 * N * LANES, np.nan))
-    dt, steps, t0 = 0.01, 50, 0.3
-    _runner(lane)(ctx, T, xo, so, ko, N, t0, dt, steps)
-    got = T[xo * LANES:(xo + 2 * N) * LANES].reshape(2, N, LANES).transpose(2, 0, 1)
-    run_generic = _generic_runner(generic)
-    for l in range(LANES):
-        x = x0[l].copy()
-        ws = WS(np.zeros((max(stages, 1), 2, N)), np.zeros((2, N)))
-        run_generic(x, tau[l], ws, t0, dt, steps)
-        assert np.array_equal(got[l], x), (name, l)
-    assert np.all(np.isfinite(got)) and not np.array_equal(got, x0)
+    ctx = (np.ascontiguousarray(tau.T).reshape(-1), np.full(2 * N * LANES, np.nan))  # τ and the slopes' rows
+    _assert_lanes_are_the_generic_step(name, lane, generic, stages, ctx, x0, tau)
 
 
 def test_the_rows_form_loops_over_row_views():
