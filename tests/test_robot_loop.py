@@ -83,6 +83,23 @@ def test_scalar_reading_bounds_the_inverse_inertia_eigenvalues():
     assert b.held_out["gamma_violations"] == 0 and b.held_out["b_violations"] == 0
 
 
+@pytest.mark.parametrize("amplitude, says", [
+    (1e308, "velocity envelope max |dq_d| + velocity_margin"),  # its square overflows: no state box
+    (1e150, "is not finite at 200 of 200 sampled states"),  # C(q, dq) dq overflows at every state
+    (1e60, "could not fit b0, b1, b2 (eq. 38) over states with |dq| up to 1e+60"),  # finite, but no LP
+])
+def test_bounds_refuse_a_reference_too_fast_to_sample_naming_it(amplitude, says):
+    """A hostile reference gives a ParameterError naming the reference, never an overflow or a
+    solver's traceback."""
+    from fxsmc import ParameterError, TwoLinkArm
+    from fxsmc.signals import SeriesSignal, Term
+
+    fast = SeriesSignal((0.0, 0.0), (Term(0, "sin", amplitude, 1.0), Term(1, "sin", 0.1, 1.0)))
+    with pytest.raises(ParameterError, match=r"\[reference\]") as info:
+        estimate_bounds(TwoLinkArm.paper_true(), TwoLinkArm.paper_nominal(), fast, samples=200)
+    assert says in str(info.value)
+
+
 def _generic_run(plant, law, **kw):
     """The run of ``simulate(plant, law, REFERENCE, **kw)`` on the loop of every plant and law
     (_loop.run_fixed: the forms chosen at run time), its final state and records."""

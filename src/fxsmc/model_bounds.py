@@ -145,6 +145,20 @@ class _Terms:
         return M, cq, g
 
 
+def velocity_envelope(dq_d: np.ndarray, velocity_margin: float) -> np.ndarray:
+    """max over the reference's samples of |q̇_d| plus ``velocity_margin``, per joint: the box the
+    bounds' states draw q̇ from. Its square must be finite: q̇ enters C(q, q̇) q̇ and the bound
+    b2 ||q̇||² of eq. (38) quadratically."""
+    v_env = np.max(np.abs(dq_d), axis=0) + velocity_margin
+    with np.errstate(over="ignore"):
+        too_large = not np.all(np.isfinite(v_env * v_env))
+    if too_large:
+        raise ParameterError(f"[reference] its velocity envelope max |dq_d| + velocity_margin = {v_env.tolist()} rad/s "
+                             "is too large to draw states from for the bounds of eq. (38) (its square must be finite): "
+                             "check the reference's amplitudes and rates")
+    return v_env
+
+
 def _estimate(plant, model, reference, disturbance, M0, t0, t_final, velocity_margin, samples, margin, seed,
               control_period, s0, k, rounds, local_searches):
     from scipy.optimize import linprog, minimize
@@ -161,7 +175,7 @@ def _estimate(plant, model, reference, disturbance, M0, t0, t_final, velocity_ma
     ts = np.linspace(t0, t_final, 201)
     y, dy, ddy = reference.sample(ts)
     ref = list(zip(y, dy, ddy))  # (q_d, q̇_d, q̈_d) per time
-    v_env = np.max(np.abs(dy), axis=0) + velocity_margin
+    v_env = velocity_envelope(dy, velocity_margin)
     taud = np.zeros((ts.size, n)) if disturbance is None else disturbance.sample(ts)[0]
 
     def draw(count):
@@ -200,16 +214,25 @@ def _estimate(plant, model, reference, disturbance, M0, t0, t_final, velocity_ma
         E = eye - M0q @ np.linalg.inv(M)
         return E, -E @ (tdi - cq - g) + tdi - (cq - cq0) - (g - g0)
 
-    E_all, r_all = points(q, dq, td)
-    e_norms = np.linalg.norm(E_all, 2, axis=(1, 2))
-    r_norms = np.linalg.norm(r_all, axis=1)
+    with np.errstate(all="ignore"):  # a non-finite sample is reported below, by name
+        E_all, r_all = points(q, dq, td)
+        e_norms = np.linalg.norm(E_all, 2, axis=(1, 2))
+        r_norms = np.linalg.norm(r_all, axis=1)
+    bad = ~(np.isfinite(e_norms) & np.isfinite(r_norms))
+    if bad.any():
+        raise ParameterError(
+            f"the residual r of eq. (38) (or E of eq. 40) is not finite at {int(bad.sum())} of {samples} sampled states "
+            f"(|dq| up to {float(np.max(v_env)):.3g} rad/s, the [reference]'s velocity envelope; |tau_d| up to "
+            f"{float(np.max(np.abs(td), initial=0.0)):.3g} N m, the [disturbance]): the bounds would be infinite; check "
+            "the reference's and the disturbance's amplitudes and rates")
     feats = np.column_stack([np.ones(samples), np.linalg.norm(q, axis=1), np.sum(dq**2, axis=1)])
 
     def fit(features, targets):
         # smallest mean bound over the samples that stays above every ||r|| (b >= 0)
         res = linprog(features.mean(axis=0), A_ub=-features, b_ub=-targets, bounds=[(0, None)] * 3, method="highs")
         if not res.success:
-            raise ParameterError(f"could not fit b0, b1, b2 (eq. 38): {res.message}")
+            raise ParameterError(f"could not fit b0, b1, b2 (eq. 38) over states with |dq| up to {float(np.max(v_env)):.3g} "
+                                 f"rad/s (the [reference]'s velocity envelope): {res.message}")
         return res.x
 
     b = fit(feats, r_norms)

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from .._validation import ParameterError
+from ..model_bounds import velocity_envelope
 from .options import IdentifyOptions
 from .regressor import friction_regressor, inertial_regressor
 from .solve import parameter_structure
@@ -72,7 +73,7 @@ def data_bounds(plant, nominal, summary: dict, reference, *, t0: float = 0.0, t_
     lo = np.where(np.isfinite(lo), lo, -np.pi)
     hi = np.where(np.isfinite(hi), hi, np.pi)
     ts = np.linspace(t0, t_final, 201)
-    v_env = np.max(np.abs(reference.sample(ts)[1]), axis=0) + velocity_margin
+    v_env = velocity_envelope(reference.sample(ts)[1], velocity_margin)
     q = rng.uniform(lo, hi, (states, n))
     dq = rng.uniform(-v_env, v_env, (states, n))
     w, V = np.linalg.eigh(0.5 * (cov + cov.T))
