@@ -224,3 +224,46 @@ def test_robot_lane_law_equals_the_whole_law(panda, m0):
         whole = rt(0.0, q[l], dq[l], ref[0], ref[1], ref[2])
         assert np.abs(whole).max() > 1.0  # the law acts
         assert np.max(np.abs(tau[:, l] - whole)) < 1e-12 * np.abs(whole).max()
+
+
+def test_lane_metrics_are_the_per_lane_metrics_bitwise():
+    """The robot lanes' metrics over a lane table (_metrics_lanes, _control_lanes: the updates as
+    selects) are fxsmc.metrics.metrics_update and control_update run lane by lane, bit for bit:
+    settling and unsettling, torque jumps, saturation, chattering, a NaN error."""
+    from fxsmc.metrics import control_update, metrics_update, new_accumulator
+    from fxsmc.simulation._lane_tables import LANES as L
+    from fxsmc.simulation._robot_lanes import _control_lanes, _metrics_lanes
+
+    n, thr, dt = 3, 0.05, 1e-3
+    rng = np.random.default_rng(7)
+    tau_max = np.array([2.0, np.inf, 1.5])
+    accs = [new_accumulator(n) for _ in range(L)]
+    AC = np.ascontiguousarray(np.stack(accs).T).reshape(-1)  # entry j of lane l at j * L + l
+    X, HELD, CMD, QD, SQ = np.zeros(2 * n * L), np.zeros(n * L), np.zeros(n * L), np.zeros(n * L), np.zeros(L)
+    for k in range(60):
+        t = k * dt
+        qd = rng.normal(size=n)
+        q = qd[:, None] + rng.choice([0.01, 0.2], size=(n, L)) * rng.normal(size=(n, L))  # in and out of the band
+        if k == 41:
+            q[1, 5] = np.nan
+        tau = np.round(rng.normal(scale=2.0, size=(n, L)), 1)  # repeats: some jumps are equal or zero
+        X[:n * L], HELD[:], QD[:] = q.reshape(-1), tau.reshape(-1), np.repeat(qd, L)
+        if k % 3 == 0:  # a control instant
+            cmd = tau + rng.normal(scale=0.5, size=(n, L))
+            CMD[:] = cmd.reshape(-1)
+            _control_lanes(AC, X, CMD, HELD, QD, tau_max, n, thr)
+            for l in range(L):
+                control_update(accs[l], cmd[:, l].copy(), tau[:, l].copy(), tau_max, q[:, l] - qd, thr)
+        dt_next = dt if k < 59 else 0.0
+        _metrics_lanes(AC, X, HELD, QD, SQ, n, t, dt_next, thr)
+        for l in range(L):
+            metrics_update(accs[l], t, q[:, l] - qd, tau[:, l].copy(), dt_next, thr)
+    lanes = AC.reshape(-1, L).T
+    for l in range(L):
+        assert np.array_equal(lanes[l], accs[l], equal_nan=True), l
+    from fxsmc.metrics import CHAT_COUNT, SAT, SETTLE
+
+    block = lambda b: np.stack([a[b * n:(b + 1) * n] for a in accs])  # noqa: E731
+    settle = block(SETTLE)
+    assert np.isfinite(settle).any() and np.isnan(settle).any()  # joints settled at the end and not
+    assert block(SAT).any() and block(CHAT_COUNT).any()  # saturated instants, chattering counted
