@@ -7,7 +7,8 @@ Each function exists twice over one implementation: a scalar kernel compiled wit
 The scalar kernels are inlined into their callers by the package's inlining rule
 (:func:`fxsmc._jit.inline_kernel`: into the kernel being compiled, not into each other), so a
 law that inlines the surface functions copies each one's IR once, not once per level of nesting
-(a first FCFSMC law compile about a third shorter).
+(a first FCFSMC law compile 1.81-1.86 -> 1.53-1.62 s CPU: docs/performance.md, "Compile time
+(round 5)").
 
 All kernels are exact at ``x = 0``: they branch on the sign instead of evaluating
 ``0 ** negative``, so no NaN or inf appears for any finite input.
